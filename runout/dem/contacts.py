@@ -26,7 +26,8 @@ compressive part ``max(F_n, 0)`` only.
 
 The tangential spring ``ξ`` accumulates ``v_t dt`` (iv.7); before the increment the stored
 spring is projected onto the current tangent plane and rescaled to its previous length
-(a rotation of the spring with the contact to first order). The trial force
+(a rotation of the spring with the contact to first order; :func:`rotate_spring`, done
+by the caller). The trial force
 ``F_t = −k_t ξ − c_t v_t`` is limited by the Coulomb slider (iv.8–iv.9,
 ``|F_t| <= μ |F_n| + c A_c``). When it slides the spring is reset to carry the Coulomb
 force alone, ``ξ = −F_t/k_t`` (no viscous force in gross sliding); the friction work of the
@@ -54,13 +55,32 @@ from numba import njit
 
 from runout.dem.materials import LAW_LINEAR
 
-__all__ = ["contact_law"]
+__all__ = ["FASTMATH", "contact_law", "rolling_law", "rotate_spring", "rotate_spring_dx"]
+
+# Fast-math flags of the contact kernels: no "nnan"/"ninf" (so NaN/inf still propagate to
+# the blow-up check), only re-association, contraction (FMA), reciprocal division and
+# approximate functions.
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+# The functions below take and return scalars only and are inlined into the contact loops:
+# an array argument of an inlined function costs an atomic reference-count increment and
+# decrement per call, which in a loop over contacts costs more than the contact law itself.
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _rotate_spring(h, k, nx, ny, nz):
-    """Project the stored spring ``h[k]`` on the plane ⟂ n, keeping its length."""
-    hx, hy, hz = h[k, 0], h[k, 1], h[k, 2]
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def rotate_spring(hx, hy, hz, nx, ny, nz):
+    """Project the spring ``h`` on the plane ⟂ n, keeping its length.
+
+    The length is restored by ``s = √(old²/new²)`` in its (1,1) Padé form about 1,
+    ``(new² + 3 old²)/(3 new² + old²)``, whose relative error is below
+    ``(d²/old²)³/16`` (``d = h·n``) — under 1e-13 for the small rotation of a contact in
+    one step; the square root itself for larger rotations.
+
+    Returns
+    -------
+    tuple
+        The rotated spring ``(hx, hy, hz)``.
+    """
     old2 = hx * hx + hy * hy + hz * hz
     if old2 == 0.0:
         return 0.0, 0.0, 0.0
@@ -70,10 +90,6 @@ def _rotate_spring(h, k, nx, ny, nz):
     hz -= d * nz
     new2 = hx * hx + hy * hy + hz * hz
     if new2 > 0.0:
-        # rescale to the old length: s = √(old2/new2) by its (1,1) Padé form about 1,
-        # (new2 + 3 old2)/(3 new2 + old2), relative error < (d²/old2)³/16 — below 1e-13
-        # for the small rotation of a contact in one step (one division, no square root);
-        # the square root itself for larger rotations
         s = (new2 + 3.0 * old2) / (3.0 * new2 + old2)
         if d * d > 1e-4 * old2:
             s = math.sqrt(old2 / new2)
@@ -83,75 +99,118 @@ def _rotate_spring(h, k, nx, ny, nz):
     return hx, hy, hz
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def rotate_spring_dx(hx, hy, hz, dx, dy, dz, r2, q):
+    """:func:`rotate_spring` from the unnormalised branch vector ``d = r n``.
+
+    ``r2 = |d|²`` and ``q = 1/r2``. The same projection and Padé rescaling, written so
+    that its division does not wait for the square root of ``r2`` (``(h·n)² = (h·d)²/r2``:
+    ``s = (4 o r2 − (h·d)²)/(4 o r2 − 3 (h·d)²)`` with ``o = |h|²``), which shortens the
+    dependency chain of a contact by one division.
+    """
+    o = hx * hx + hy * hy + hz * hz
+    if o == 0.0:
+        return 0.0, 0.0, 0.0
+    dp = hx * dx + hy * dy + hz * dz
+    t = dp * q
+    hx -= t * dx
+    hy -= t * dy
+    hz -= t * dz
+    dp2 = dp * dp
+    or2 = o * r2
+    if or2 > dp2:
+        s = (4.0 * or2 - dp2) / (4.0 * or2 - 3.0 * dp2)
+        if dp2 > 1e-4 * or2:
+            s = math.sqrt(or2 / (or2 - dp2))
+        hx *= s
+        hy *= s
+        hz *= s
+    return hx, hy, hz
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def contact_law(
-    table, a, b, delta, nx, ny, nz, vx, vy, vz, wx, wy, wz, rstar, meff, ieff, ht, hr, k, dt
+    law,
+    p1,
+    p2,
+    mu,
+    coh,
+    p10,
+    p11,
+    p12,
+    p13,
+    delta,
+    nx,
+    ny,
+    nz,
+    vx,
+    vy,
+    vz,
+    rstar,
+    sm,
+    hx,
+    hy,
+    hz,
+    dt,
 ):
-    """Force and torques of one contact; updates the spring histories ``ht`` and ``hr``.
+    """Normal and tangential force of one contact, and the updated tangential spring.
 
     Parameters
     ----------
-    table : float64[:, :, NPARAM]
-        Contact-parameter table; this contact uses ``table[a, b]`` (see
+    law, p1, p2, mu, coh, p10, p11, p12, p13 : float
+        Slots 0, 1, 2, 5, 9, 10, 11, 12 and 13 of the contact's parameter vector (see
         :mod:`runout.dem.materials`).
-    a, b : int
-        Indices into ``table``.
     delta : float
         Overlap (> 0).
     nx, ny, nz : float
         Unit normal from j (or the wall) to i.
     vx, vy, vz : float
         Relative velocity of the contact points (i minus j).
-    wx, wy, wz : float
-        Relative spin ``ω_i − ω_j`` (for rolling resistance).
-    rstar, meff, ieff : float
-        Effective radius, mass and rolling inertia.
-    ht, hr : float64[:, 3]
-        Tangential springs and rolling angles; row ``k`` is this contact's, updated in
-        place (rows, not views, so that no array object is made per contact).
-    k : int
-        Row of this contact in ``ht`` and ``hr``.
+    rstar, sm : float
+        Effective radius and ``√m*``.
+    hx, hy, hz : float
+        Tangential spring, already rotated into the current tangent plane
+        (:func:`rotate_spring`).
     dt : float
         Time step.
 
     Returns
     -------
     tuple
-        ``(fx, fy, fz, cx, cy, cz, mx, my, mz, fn, e_n, e_t, d_dash, d_fric)``: force on
-        i, ``c = n × F_t`` (torque on i is ``−R_i c + M``, on j ``−R_j c − M``), rolling
-        torque ``M`` on i, signed normal force, elastic energy of the normal and of the
-        tangential + rolling springs, dashpot work and friction work in this step.
+        ``(fx, fy, fz, cx, cy, cz, fn, afn, kt, e_n, e_t, d_dash, d_fric, hx, hy, hz)``:
+        force on i, ``c = n × F_t`` (torque on i is ``−R_i c``, on j ``−R_j c``), signed
+        and compressive normal force, tangential stiffness, elastic energy of the normal
+        and tangential springs, dashpot and friction work in this step, and the new
+        tangential spring.
     """
     vn = vx * nx + vy * ny + vz * nz
     vtx = vx - vn * nx
     vty = vy - vn * ny
     vtz = vz - vn * nz
-    sm = math.sqrt(meff)
-    if table[a, b, 0] == LAW_LINEAR:
-        kn = table[a, b, 1]
-        kt = table[a, b, 2]
-        ikt = table[a, b, 12]
-        cn = table[a, b, 10] * sm  # 2 ζ_n √(k_n m*)
-        ct = table[a, b, 11] * sm  # 2 ζ_t √(k_t m*)
+    if law == LAW_LINEAR:
+        kn = p1
+        kt = p2
+        ikt = p12
+        cn = p10 * sm  # 2 ζ_n √(k_n m*)
+        ct = p11 * sm  # 2 ζ_t √(k_t m*)
         fn_el = kn * delta
-        e_n = 0.5 * kn * delta * delta
+        fn = fn_el - cn * vn
     else:
         sq = math.sqrt(rstar * delta)  # Hertz contact radius a = √(R* δ)
-        fn_el = 4.0 / 3.0 * table[a, b, 1] * sq * delta
-        e_n = 0.4 * fn_el * delta
-        kt = 8.0 * table[a, b, 2] * sq
+        fn_el = 4.0 / 3.0 * p1 * sq * delta
+        kt = 8.0 * p2 * sq
         ikt = 1.0 / kt if kt > 0.0 else 0.0
         s4 = math.sqrt(sq) * sm  # (R* δ)^{1/4} √m*
-        cn = table[a, b, 10] * s4  # α √(m* k_H) δ^{1/4},  k_H = (4/3) E* √R*
-        ct = table[a, b, 11] * s4  # α √(m* 8 G* √R*) δ^{1/4}
-    fn = fn_el - cn * vn
-    if table[a, b, 0] != LAW_LINEAR and fn < 0.0:
-        fn = 0.0  # Hertz: no attraction (the Tsuji α is calibrated with this clamp)
+        cn = p10 * s4  # α √(m* k_H) δ^{1/4},  k_H = (4/3) E* √R*
+        ct = p11 * s4  # α √(m* 8 G* √R*) δ^{1/4}
+        # Hertz: no attraction (the Tsuji α is calibrated with this clamp)
+        fn = max(fn_el - cn * vn, 0.0)
+    # elastic energy: ½ k δ² (linear), (2/5) F δ (Hertz)
+    e_n = p13 * fn_el * delta
     d_dash = (fn_el - fn) * vn * dt
     afn = max(fn, 0.0)  # a tensile (dashpot) normal force presses nothing together
 
-    # tangential spring: rotate, increment, Coulomb limit
-    hx, hy, hz = _rotate_spring(ht, k, nx, ny, nz)
+    # tangential spring: increment, Coulomb limit
     r2 = hx * hx + hy * hy + hz * hz  # |ξ|² before the increment
     hx += vtx * dt
     hy += vty * dt
@@ -159,7 +218,9 @@ def contact_law(
     ftx = -kt * hx - ct * vtx
     fty = -kt * hy - ct * vty
     ftz = -kt * hz - ct * vtz
-    limit = table[a, b, 5] * afn + table[a, b, 9] * 2.0 * math.pi * rstar * delta
+    limit = mu * afn
+    if coh != 0.0:
+        limit += coh * 2.0 * math.pi * rstar * delta
     ft2 = ftx * ftx + fty * fty + ftz * ftz
     d_fric = 0.0
     if ft2 > limit * limit:
@@ -181,58 +242,78 @@ def contact_law(
             )
     else:
         d_dash += ct * (vtx * vtx + vty * vty + vtz * vtz) * dt
-    ht[k, 0] = hx
-    ht[k, 1] = hy
-    ht[k, 2] = hz
-    e_t = 0.0
-    if kt > 0.0:
-        e_t = 0.5 * kt * (hx * hx + hy * hy + hz * hz)
+    e_t = 0.5 * kt * (hx * hx + hy * hy + hz * hz)
 
     cx = ny * ftz - nz * fty
     cy = nz * ftx - nx * ftz
     cz = nx * fty - ny * ftx
-
-    mx = 0.0
-    my = 0.0
-    mz = 0.0
-    if table[a, b, 6] > 0.0:
-        wn = wx * nx + wy * ny + wz * nz
-        wtx = wx - wn * nx
-        wty = wy - wn * ny
-        wtz = wz - wn * nz
-        kr = table[a, b, 7] * kt * rstar * rstar
-        cr = 2.0 * table[a, b, 8] * math.sqrt(kr * ieff)
-        ax, ay, az = _rotate_spring(hr, k, nx, ny, nz)
-        a2 = ax * ax + ay * ay + az * az
-        ax += wtx * dt
-        ay += wty * dt
-        az += wtz * dt
-        mx = -kr * ax - cr * wtx
-        my = -kr * ay - cr * wty
-        mz = -kr * az - cr * wtz
-        mlim = table[a, b, 6] * rstar * afn
-        m2 = mx * mx + my * my + mz * mz
-        if m2 > mlim * mlim:
-            s = mlim / math.sqrt(m2)
-            mx *= s
-            my *= s
-            mz *= s
-            if kr > 0.0:
-                ax = -mx / kr
-                ay = -my / kr
-                az = -mz / kr
-                d_fric += -(mx * wtx + my * wty + mz * wtz) * dt - 0.5 * kr * (
-                    ax * ax + ay * ay + az * az - a2
-                )
-        else:
-            d_dash += cr * (wtx * wtx + wty * wty + wtz * wtz) * dt
-        hr[k, 0] = ax
-        hr[k, 1] = ay
-        hr[k, 2] = az
-        if kr > 0.0:
-            e_t += 0.5 * kr * (ax * ax + ay * ay + az * az)
-
     fx = fn * nx + ftx
     fy = fn * ny + fty
     fz = fn * nz + ftz
-    return fx, fy, fz, cx, cy, cz, mx, my, mz, fn, e_n, e_t, d_dash, d_fric
+    return fx, fy, fz, cx, cy, cz, fn, afn, kt, e_n, e_t, d_dash, d_fric, hx, hy, hz
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def rolling_law(ax, ay, az, nx, ny, nz, wx, wy, wz, kt, rstar, ieff, afn, mur, krr, zr, dt):
+    """Rolling resistance torque of one contact and the updated rolling angle.
+
+    Parameters
+    ----------
+    ax, ay, az : float
+        Stored rolling angle of the contact.
+    nx, ny, nz : float
+        Unit normal from j (or the wall) to i.
+    wx, wy, wz : float
+        Relative spin ``ω_i − ω_j``.
+    kt, rstar, ieff, afn : float
+        Tangential stiffness, effective radius, effective rolling inertia and compressive
+        normal force of the contact.
+    mur, krr, zr : float
+        Rolling friction ``μ_r``, stiffness ratio ``k_r/(k_t R*²)`` and damping ratio
+        (slots 6–8 of the parameter vector).
+    dt : float
+        Time step.
+
+    Returns
+    -------
+    tuple
+        ``(mx, my, mz, e_r, d_dash, d_fric, ax, ay, az)``: rolling torque on i (``−M`` on
+        j), elastic energy of the rolling spring, its damping and friction work in this
+        step, and the new rolling angle.
+    """
+    wn = wx * nx + wy * ny + wz * nz
+    wtx = wx - wn * nx
+    wty = wy - wn * ny
+    wtz = wz - wn * nz
+    kr = krr * kt * rstar * rstar
+    cr = 2.0 * zr * math.sqrt(kr * ieff)
+    ax, ay, az = rotate_spring(ax, ay, az, nx, ny, nz)
+    a2 = ax * ax + ay * ay + az * az
+    ax += wtx * dt
+    ay += wty * dt
+    az += wtz * dt
+    mx = -kr * ax - cr * wtx
+    my = -kr * ay - cr * wty
+    mz = -kr * az - cr * wtz
+    mlim = mur * rstar * afn
+    m2 = mx * mx + my * my + mz * mz
+    d_dash = 0.0
+    d_fric = 0.0
+    if m2 > mlim * mlim:
+        s = mlim / math.sqrt(m2)
+        mx *= s
+        my *= s
+        mz *= s
+        if kr > 0.0:
+            ax = -mx / kr
+            ay = -my / kr
+            az = -mz / kr
+            d_fric = -(mx * wtx + my * wty + mz * wtz) * dt - 0.5 * kr * (
+                ax * ax + ay * ay + az * az - a2
+            )
+    else:
+        d_dash = cr * (wtx * wtx + wty * wty + wtz * wtz) * dt
+    e_r = 0.0
+    if kr > 0.0:
+        e_r = 0.5 * kr * (ax * ax + ay * ay + az * az)
+    return mx, my, mz, e_r, d_dash, d_fric, ax, ay, az

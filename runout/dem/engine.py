@@ -3,17 +3,21 @@
 One call of :func:`advance` runs ``nsteps`` steps without returning to Python. A step is
 
 1. rebuild the Verlet list if flagged (largest displacement since the last build above half
-   the skin), carrying the contact histories over (:mod:`runout.dem.neighbours`);
+   the skin), carrying the contact histories over (:mod:`runout.dem.neighbours`). With
+   spatial sorting on, the particles are first renumbered in the order of their cells (all
+   per-particle state, the wall-contact histories and the user ids in ``order`` permuted
+   alike; the pair histories follow through the renumbering), so that neighbours in space
+   are neighbours in memory;
 2. :func:`pair_forces` — every listed pair once (parallel over chunks of rows ``i`` of the
    half list); a pair's force and torques are added to ``i`` and ``j`` in the buffer of the
    thread that computes it (``pbuf[thread]``, per-thread buffers: no two threads write the
-   same memory);
+   same memory; one buffer on the serial path);
 3. :func:`particle_update` — parallel over particles: each one *gathers* its force from the
    per-thread buffers (and clears them), adds its wall and obstacle contacts, gravity,
    buoyancy and drag, and integrates (below). With one thread the result does not depend on
    the chunking; with several the summation order of a particle's contacts may differ from
    run to run (round-off only);
-4. serial bookkeeping: wall-force sums, energy, blow-up checks.
+4. serial bookkeeping of the per-chunk sums: wall forces, energy, blow-up checks.
 
 Integration (the seed's iv.12–iv.16, corrected)
 -----------------------------------------------
@@ -37,6 +41,13 @@ Energy at ``t_n``: translational and rotational kinetic energy ``½ m v_{n−½}
 ``−(m − ρ_f V) g·x_n`` on unwrapped positions, elastic energy of the normal and tangential
 (and rolling) springs, and the cumulative work of dashpots, friction sliding, mass and
 local damping and the fluid drag.
+
+The work of a force over ``[t_{n−1}, t_n]`` is the trapezoid
+``½ (F_{n−1} + F_n)·v_{n−½} dt``. Its two halves are summed over the particles when they
+are known: ``½ F_n·v_{n−½} dt`` before the velocity update of step n, and
+``½ F_n·v_{n+½} dt`` after it (carried in ``ebuf`` to the next step, where
+``v_{n+½}`` is the ``v_{n'−½}`` of step ``n' = n + 1``), so that no force of the previous
+step is stored per particle.
 """
 
 from __future__ import annotations
@@ -47,8 +58,14 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from runout.dem.contacts import contact_law
-from runout.dem.neighbours import build_verlet, transfer_history, transpose, wrap_positions
+from runout.dem.contacts import (
+    FASTMATH,
+    contact_law,
+    rolling_law,
+    rotate_spring,
+    rotate_spring_dx,
+)
+from runout.dem.neighbours import build_grid, scan_pairs, transfer_history, wrap_positions
 from runout.dem.walls import wall_contacts
 
 __all__ = ["E_FIELDS", "advance", "pair_forces", "particle_update"]
@@ -57,14 +74,22 @@ __all__ = ["E_FIELDS", "advance", "pair_forces", "particle_update"]
 E_KT, E_KR, E_PG, E_EN, E_ET = 0, 1, 2, 3, 4
 E_DDASH, E_DFRIC, E_DMASS, E_DLOCAL, E_WFLUID = 5, 6, 7, 8, 9
 E_TIME, E_POS, E_OVER, E_DEST = 10, 11, 12, 13
-E_FIELDS = 16
-NACC = 19
-# Fast-math flags for the pair kernel: no "nnan"/"ninf" (so NaN/inf still propagate to the
-# blow-up check), only re-association, contraction (FMA), reciprocal division and
-# approximate functions.
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# second halves of the trapezoidal works (contact, mass damping, local damping, fluid) of
+# the last step, carried to the next one
+E_AC, E_AM, E_AL, E_AF = 14, 15, 16, 17
+E_FIELDS = 20
 CHUNK = 256  # particles per parallel task (amortises the call of the row kernel)
-NPREV = 21
+NBUF = 6  # force buffer columns: force, torque
+# per-chunk sums of the pair kernel: elastic normal, tangential energy, dashpot and
+# friction work, overlaps above the limit
+NRP = 5
+# per-chunk sums of the particle kernel
+R_KT, R_KR, R_PG, R_KPOS = 0, 1, 2, 3
+R_EN, R_ET, R_DD, R_DF = 4, 5, 6, 7  # wall contacts
+R_BC, R_BM, R_BL, R_BF = 8, 9, 10, 11  # first halves of the works (this step's forces)
+R_AC, R_AM, R_AL, R_AF = 12, 13, 14, 15  # second halves (carried to the next step)
+R_PGNEXT, R_FAR, R_BAD = 16, 17, 18
+NRU = 19
 
 # status codes
 OK, NONFINITE, OVERLAP, ENERGY = 0, 1, 2, 3
@@ -74,62 +99,65 @@ OK, NONFINITE, OVERLAP, ENERGY = 0, 1, 2, 3
 def _pair_rows(
     i0,
     i1,
-    tid,
     x,
     v,
     w,
     rad,
-    mass,
-    inertia,
-    fixed,
+    im,
+    ia,
     mat,
     ptr,
     nbr,
+    psh,
+    shtab,
     ht,
     hr,
-    pbuf,
+    fb,
     pst,
     pp,
-    periodic,
-    length,
     dt,
     olim,
-    acc,
+    rolling,
+    red,
 ):
-    """Forces of the pairs of row ``i`` of the half list; sums into ``acc[i]``."""
+    """Forces of the pairs of rows ``i0 <= i < i1`` of the half list.
+
+    Sums into the force buffer ``fb[i]`` (force, torque) and the chunk's totals
+    ``red[0:5]``; ``pst[k] = (overlap, normal force)`` of pair ``k``. The branch vector of
+    pair ``k`` is ``x_i − x_j + shtab[psh[k]]`` (its periodic image, fixed between
+    rebuilds: :func:`runout.dem.neighbours.scan_pairs`).
+    """
+    e_n = 0.0
+    e_t = 0.0
+    d_dash = 0.0
+    d_fric = 0.0
+    nbad = 0
     for i in range(i0, i1):
-        e_n = 0.0
-        e_t = 0.0
-        d_dash = 0.0
-        d_fric = 0.0
-        nbad = 0
-        px, py, pz = periodic[0], periodic[1], periodic[2]
-        lx, ly, lz = length[0], length[1], length[2]
-        ilx, ily, ilz = 1.0 / lx, 1.0 / ly, 1.0 / lz
         xi0 = x[i, 0]
         xi1 = x[i, 1]
         xi2 = x[i, 2]
+        vi0 = v[i, 0]
+        vi1 = v[i, 1]
+        vi2 = v[i, 2]
+        wi0 = w[i, 0]
+        wi1 = w[i, 1]
+        wi2 = w[i, 2]
         ri = rad[i]
-        mi = mass[i]
+        imi = im[i]
+        iai = ia[i]
+        mi_ = mat[i]
         sfx = 0.0
         sfy = 0.0
         sfz = 0.0
         stx = 0.0
         sty = 0.0
         stz = 0.0
-        scnt = 0.0
-        sfn = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = nbr[k]
-            dx = xi0 - x[j, 0]
-            dy = xi1 - x[j, 1]
-            dz = xi2 - x[j, 2]
-            if px:
-                dx -= lx * np.rint(dx * ilx)
-            if py:
-                dy -= ly * np.rint(dy * ily)
-            if pz:
-                dz -= lz * np.rint(dz * ilz)
+            c = psh[k]
+            dx = xi0 - x[j, 0] + shtab[c, 0]
+            dy = xi1 - x[j, 1] + shtab[c, 1]
+            dz = xi2 - x[j, 2] + shtab[c, 2]
             rj = rad[j]
             rs = ri + rj
             r2 = dx * dx + dy * dy + dz * dz
@@ -139,40 +167,46 @@ def _pair_rows(
                 ht[k, 0] = 0.0
                 ht[k, 1] = 0.0
                 ht[k, 2] = 0.0
-                hr[k, 0] = 0.0
-                hr[k, 1] = 0.0
-                hr[k, 2] = 0.0
+                if rolling:
+                    hr[k, 0] = 0.0
+                    hr[k, 1] = 0.0
+                    hr[k, 2] = 0.0
                 continue
+            # the square root and the two divisions below are independent of each other
+            q = 1.0 / r2
             r = math.sqrt(r2)
-            inv = 1.0 / r
+            inv = r * q
+            # the tangential spring, rotated with the contact (needs no unit normal)
+            hx, hy, hz = rotate_spring_dx(ht[k, 0], ht[k, 1], ht[k, 2], dx, dy, dz, r2, q)
             nx = dx * inv
             ny = dy * inv
             nz = dz * inv
             delta = rs - r
-            mj = mass[j]
-            if fixed[i]:
-                meff = mj
-                ieff = inertia[j] + mj * rj * rj
-            elif fixed[j]:
-                meff = mi
-                ieff = inertia[i] + mi * ri * ri
-            else:
-                meff = mi * mj / (mi + mj)
-                a = inertia[i] + mi * ri * ri
-                b = inertia[j] + mj * rj * rj
-                ieff = a * b / (a + b)
-            rstar = ri * rj / rs
+            # m* = 1/(1/m_i + 1/m_j) and R* = R_i R_j/(R_i + R_j) with one division
+            # (1/m = 0 for a fixed particle)
+            si = imi + im[j]
+            dinv = 1.0 / (rs * si)
+            meff = rs * dinv
+            rstar = ri * rj * si * dinv
+            sm = math.sqrt(meff)
             # relative velocity of the contact points: (v_i − v_j) − (R_i ω_i + R_j ω_j) × n
-            sx = ri * w[i, 0] + rj * w[j, 0]
-            sy = ri * w[i, 1] + rj * w[j, 1]
-            sz = ri * w[i, 2] + rj * w[j, 2]
-            vx = v[i, 0] - v[j, 0] - (sy * nz - sz * ny)
-            vy = v[i, 1] - v[j, 1] - (sz * nx - sx * nz)
-            vz = v[i, 2] - v[j, 2] - (sx * ny - sy * nx)
-            fx, fy, fz, cx, cy, cz, mx, my, mz, fn, en, et, dd, df = contact_law(
-                pp,
-                mat[i],
-                mat[j],
+            sx = ri * wi0 + rj * w[j, 0]
+            sy = ri * wi1 + rj * w[j, 1]
+            sz = ri * wi2 + rj * w[j, 2]
+            vx = vi0 - v[j, 0] - (sy * nz - sz * ny)
+            vy = vi1 - v[j, 1] - (sz * nx - sx * nz)
+            vz = vi2 - v[j, 2] - (sx * ny - sy * nx)
+            mj_ = mat[j]
+            fx, fy, fz, cx, cy, cz, fn, afn, kt, en, et, dd, df, hx, hy, hz = contact_law(
+                pp[mi_, mj_, 0],
+                pp[mi_, mj_, 1],
+                pp[mi_, mj_, 2],
+                pp[mi_, mj_, 5],
+                pp[mi_, mj_, 9],
+                pp[mi_, mj_, 10],
+                pp[mi_, mj_, 11],
+                pp[mi_, mj_, 12],
+                pp[mi_, mj_, 13],
                 delta,
                 nx,
                 ny,
@@ -180,34 +214,58 @@ def _pair_rows(
                 vx,
                 vy,
                 vz,
-                w[i, 0] - w[j, 0],
-                w[i, 1] - w[j, 1],
-                w[i, 2] - w[j, 2],
                 rstar,
-                meff,
-                ieff,
-                ht,
-                hr,
-                k,
+                sm,
+                hx,
+                hy,
+                hz,
                 dt,
             )
+            ht[k, 0] = hx
+            ht[k, 1] = hy
+            ht[k, 2] = hz
+            mx = 0.0
+            my = 0.0
+            mz = 0.0
+            if rolling and pp[mi_, mj_, 6] > 0.0:
+                mx, my, mz, er, ddr, dfr, ax, ay, az = rolling_law(
+                    hr[k, 0],
+                    hr[k, 1],
+                    hr[k, 2],
+                    nx,
+                    ny,
+                    nz,
+                    wi0 - w[j, 0],
+                    wi1 - w[j, 1],
+                    wi2 - w[j, 2],
+                    kt,
+                    rstar,
+                    1.0 / (iai + ia[j]),
+                    afn,
+                    pp[mi_, mj_, 6],
+                    pp[mi_, mj_, 7],
+                    pp[mi_, mj_, 8],
+                    dt,
+                )
+                hr[k, 0] = ax
+                hr[k, 1] = ay
+                hr[k, 2] = az
+                et += er
+                dd += ddr
+                df += dfr
             # accumulate: i in registers, j into this thread's buffer
             sfx += fx
             sfy += fy
             sfz += fz
-            stx += -ri * cx + mx
-            sty += -ri * cy + my
-            stz += -ri * cz + mz
-            scnt += 1.0
-            sfn += abs(fn)
-            pbuf[tid, j, 0] -= fx
-            pbuf[tid, j, 1] -= fy
-            pbuf[tid, j, 2] -= fz
-            pbuf[tid, j, 3] += -rj * cx - mx
-            pbuf[tid, j, 4] += -rj * cy - my
-            pbuf[tid, j, 5] += -rj * cz - mz
-            pbuf[tid, j, 6] += 1.0
-            pbuf[tid, j, 7] += abs(fn)
+            stx += mx - ri * cx
+            sty += my - ri * cy
+            stz += mz - ri * cz
+            fb[j, 0] -= fx
+            fb[j, 1] -= fy
+            fb[j, 2] -= fz
+            fb[j, 3] -= rj * cx + mx
+            fb[j, 4] -= rj * cy + my
+            fb[j, 5] -= rj * cz + mz
             pst[k, 0] = delta
             pst[k, 1] = fn
             e_n += en
@@ -216,19 +274,17 @@ def _pair_rows(
             d_fric += df
             if delta > olim * min(ri, rj):
                 nbad += 1
-        pbuf[tid, i, 0] += sfx
-        pbuf[tid, i, 1] += sfy
-        pbuf[tid, i, 2] += sfz
-        pbuf[tid, i, 3] += stx
-        pbuf[tid, i, 4] += sty
-        pbuf[tid, i, 5] += stz
-        pbuf[tid, i, 6] += scnt
-        pbuf[tid, i, 7] += sfn
-        acc[i, 0] = e_n
-        acc[i, 1] = e_t
-        acc[i, 2] = d_dash
-        acc[i, 3] = d_fric
-        acc[i, 4] = nbad
+        fb[i, 0] += sfx
+        fb[i, 1] += sfy
+        fb[i, 2] += sfz
+        fb[i, 3] += stx
+        fb[i, 4] += sty
+        fb[i, 5] += stz
+    red[0] = e_n
+    red[1] = e_t
+    red[2] = d_dash
+    red[3] = d_fric
+    red[4] = nbad
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -237,56 +293,58 @@ def pair_forces(
     v,
     w,
     rad,
-    mass,
-    inertia,
-    fixed,
+    im,
+    ia,
     mat,
     ptr,
     nbr,
+    psh,
+    shtab,
     ht,
     hr,
     pbuf,
     pst,
     pp,
-    periodic,
-    length,
     dt,
     olim,
-    acc,
+    rolling,
+    red,
 ):
     """Forces of all listed pairs, accumulated into the per-thread buffers ``pbuf[t, i]``.
 
-    ``pst[k] = (overlap, normal force)``, overlap 0 for open pairs (their history is
-    cleared). Per-row sums go to ``acc[i, 0:5]``: elastic normal and tangential energy,
-    dashpot and friction work, and the number of overlaps above ``olim`` times the smaller
-    radius.
+    Parallel over chunks of ``CHUNK`` rows. ``pst[k]``: overlap and normal force of pair
+    ``k`` (0 for open pairs, whose history is cleared); ``shtab[psh[k]]``: its periodic
+    image shift. Chunk ``c``'s sums go to ``red[c, 0:5]``: elastic
+    normal and tangential energy, dashpot and friction work, and the number of overlaps
+    above ``olim`` times the smaller radius. ``im``, ``ia``: inverse mass and inverse
+    rolling inertia ``1/(I + m R²)`` of every particle, 0 for fixed ones.
     """
     n = x.shape[0]
     for c in prange((n + CHUNK - 1) // CHUNK):
+        i0 = np.int64(c) * CHUNK
         _pair_rows(
-            c * CHUNK,
-            min(n, (c + 1) * CHUNK),
-            numba.get_thread_id(),
+            i0,
+            min(np.int64(n), i0 + CHUNK),
             x,
             v,
             w,
             rad,
-            mass,
-            inertia,
-            fixed,
+            im,
+            ia,
             mat,
             ptr,
             nbr,
+            psh,
+            shtab,
             ht,
             hr,
-            pbuf,
+            pbuf[numba.get_thread_id()],
             pst,
             pp,
-            periodic,
-            length,
             dt,
             olim,
-            acc,
+            rolling,
+            red[c],
         )
 
 
@@ -306,11 +364,7 @@ def _update_rows(
     image,
     xb,
     ufl,
-    ptr,
-    rptr,
-    rk,
     pbuf,
-    pst,
     wtype,
     wip,
     wfp,
@@ -323,47 +377,64 @@ def _update_rows(
     wht,
     whr,
     whn,
-    wfb,
     scratch,
     fpar,
     ipar,
-    pcount,
-    pfn,
+    wcount,
+    wfn,
     bad,
-    acc,
-    fprev,
+    red,
+    wred,
 ):
-    """Gather, walls, body forces, damping and integration of particle ``i``.
+    """Gather, walls, body forces, damping and integration of particles ``i0 <= i < i1``.
 
-    Per-particle sums go to ``acc[i, 5:17]`` (see :func:`particle_update`).
+    The chunk's sums go to ``red[0:NRU]`` and its wall forces to ``wred[wall]`` (see
+    :func:`particle_update`); ``wcount[i]``, ``wfn[i]``: number of wall contacts of
+    particle ``i`` and the sum of their ``|F_n|``.
     """
+    nw = wtype.shape[0]
+    nt = pbuf.shape[0]
+    dt = fpar[0]
+    gx, gy, gz = fpar[1], fpar[2], fpar[3]
+    am = fpar[4]
+    al = fpar[5]
+    half_skin2 = (0.5 * fpar[6]) ** 2
+    lx, ly, lz = fpar[10], fpar[11], fpar[12]
+    rho_f = fpar[13]
+    mu_f = fpar[14]
+    olim = fpar[15]
+    fluid = ipar[4] != 0
+    c1 = 1.0 - 0.5 * am * dt
+    c2 = 1.0 / (1.0 + 0.5 * am * dt)
+    hdt = 0.5 * dt
+    # history rows i * nsl + slot of the 2-D wall-history arrays
+    nsl = wht.shape[0] // x.shape[0] if x.shape[0] > 0 else 0
+    for c in range(NRU):
+        red[c] = 0.0
+    for wi in range(nw):
+        wred[wi, 0] = 0.0
+        wred[wi, 1] = 0.0
+        wred[wi, 2] = 0.0
+    kt_sum = 0.0
+    kr_sum = 0.0
+    pg_sum = 0.0
+    pg_next = 0.0
+    kpos = 0.0
+    e_n = 0.0
+    e_t = 0.0
+    d_dash = 0.0
+    d_fric = 0.0
+    bc = 0.0
+    bm = 0.0
+    bl = 0.0
+    bf = 0.0
+    ac = 0.0
+    a_m = 0.0
+    a_l = 0.0
+    af = 0.0
+    nfar = 0
+    nbad = 0
     for i in range(i0, i1):
-        nw = wtype.shape[0]
-        dt = fpar[0]
-        gx, gy, gz = fpar[1], fpar[2], fpar[3]
-        am = fpar[4]
-        al = fpar[5]
-        half_skin2 = (0.5 * fpar[6]) ** 2
-        lx, ly, lz = fpar[10], fpar[11], fpar[12]
-        rho_f = fpar[13]
-        mu_f = fpar[14]
-        olim = fpar[15]
-        fluid = ipar[4] != 0
-        c1 = 1.0 - 0.5 * am * dt
-        c2 = 1.0 / (1.0 + 0.5 * am * dt)
-        kt_sum = 0.0
-        kr_sum = 0.0
-        pg_sum = 0.0
-        kpos = 0.0
-        e_n = 0.0
-        e_t = 0.0
-        d_dash = 0.0
-        d_fric = 0.0
-        d_mass = 0.0
-        d_local = 0.0
-        w_fluid = 0.0
-        nfar = 0
-        nbad = 0
         fx = 0.0
         fy = 0.0
         fz = 0.0
@@ -373,35 +444,25 @@ def _update_rows(
         cnt = 0
         sfn = 0.0
         # gather this particle's contact forces from the per-thread buffers, and clear them
-        for t in range(pbuf.shape[0]):
+        for t in range(nt):
             fx += pbuf[t, i, 0]
             fy += pbuf[t, i, 1]
             fz += pbuf[t, i, 2]
             tx += pbuf[t, i, 3]
             ty += pbuf[t, i, 4]
             tz += pbuf[t, i, 5]
-            cnt += int(pbuf[t, i, 6])
-            sfn += pbuf[t, i, 7]
-            for c in range(8):
+            for c in range(NBUF):
                 pbuf[t, i, c] = 0.0
         bad[i] = 0
         if fixed[i]:
-            pcount[i] = cnt
-            pfn[i] = sfn
-            for c in range(5, NACC):
-                acc[i, c] = 0.0
-            for c in range(NPREV):
-                fprev[i, c] = 0.0
+            wcount[i] = 0
+            wfn[i] = 0.0
             continue
         ri = rad[i]
         mi = mass[i]
         ii = inertia[i]
-        # walls and obstacles (history rows i * nsl + slot of the 2-D wall-history arrays)
-        nsl = wht.shape[0] // x.shape[0] if x.shape[0] > 0 else 0
+        # walls and obstacles
         for wi in range(nw):
-            wfb[i, wi, 0] = 0.0
-            wfb[i, wi, 1] = 0.0
-            wfb[i, wi, 2] = 0.0
             so = wslot[wi]
             ns = wnslot[wi]
             nc = wall_contacts(
@@ -452,17 +513,26 @@ def _update_rows(
                             wht[i * nsl + s, a] = 0.0
                             whr[i * nsl + s, a] = 0.0
                 used |= 1 << (s - so)
-                whn[i * nsl + s, 0] = nx
-                whn[i * nsl + s, 1] = ny
-                whn[i * nsl + s, 2] = nz
+                row = i * nsl + s
+                whn[row, 0] = nx
+                whn[row, 1] = ny
+                whn[row, 2] = nz
                 # contact point velocity v_i + ω_i × (−R_i n)
                 vx = v[i, 0] - ri * (w[i, 1] * nz - w[i, 2] * ny)
                 vy = v[i, 1] - ri * (w[i, 2] * nx - w[i, 0] * nz)
                 vz = v[i, 2] - ri * (w[i, 0] * ny - w[i, 1] * nx)
-                cfx, cfy, cfz, cx, cy, cz, mx, my, mz, fn, en, et, dd, df = contact_law(
-                    wpp,
-                    mat[i],
-                    wi,
+                hx, hy, hz = rotate_spring(wht[row, 0], wht[row, 1], wht[row, 2], nx, ny, nz)
+                mt = mat[i]
+                cfx, cfy, cfz, cx, cy, cz, fn, afn, kt, en, et, dd, df, hx, hy, hz = contact_law(
+                    wpp[mt, wi, 0],
+                    wpp[mt, wi, 1],
+                    wpp[mt, wi, 2],
+                    wpp[mt, wi, 5],
+                    wpp[mt, wi, 9],
+                    wpp[mt, wi, 10],
+                    wpp[mt, wi, 11],
+                    wpp[mt, wi, 12],
+                    wpp[mt, wi, 13],
                     delta,
                     nx,
                     ny,
@@ -470,26 +540,54 @@ def _update_rows(
                     vx,
                     vy,
                     vz,
-                    w[i, 0],
-                    w[i, 1],
-                    w[i, 2],
                     ri,
-                    mi,
-                    ii + mi * ri * ri,
-                    wht,
-                    whr,
-                    i * nsl + s,
+                    math.sqrt(mi),
+                    hx,
+                    hy,
+                    hz,
                     dt,
                 )
+                wht[row, 0] = hx
+                wht[row, 1] = hy
+                wht[row, 2] = hz
+                mx = 0.0
+                my = 0.0
+                mz = 0.0
+                if wpp[mt, wi, 6] > 0.0:
+                    mx, my, mz, er, ddr, dfr, ax, ay, az = rolling_law(
+                        whr[row, 0],
+                        whr[row, 1],
+                        whr[row, 2],
+                        nx,
+                        ny,
+                        nz,
+                        w[i, 0],
+                        w[i, 1],
+                        w[i, 2],
+                        kt,
+                        ri,
+                        ii + mi * ri * ri,
+                        afn,
+                        wpp[mt, wi, 6],
+                        wpp[mt, wi, 7],
+                        wpp[mt, wi, 8],
+                        dt,
+                    )
+                    whr[row, 0] = ax
+                    whr[row, 1] = ay
+                    whr[row, 2] = az
+                    et += er
+                    dd += ddr
+                    df += dfr
                 fx += cfx
                 fy += cfy
                 fz += cfz
                 tx += -ri * cx + mx
                 ty += -ri * cy + my
                 tz += -ri * cz + mz
-                wfb[i, wi, 0] += cfx
-                wfb[i, wi, 1] += cfy
-                wfb[i, wi, 2] += cfz
+                wred[wi, 0] += cfx
+                wred[wi, 1] += cfy
+                wred[wi, 2] += cfz
                 e_n += en
                 e_t += et
                 d_dash += dd
@@ -504,8 +602,8 @@ def _update_rows(
                         wht[i * nsl + so + q, a] = 0.0
                         whr[i * nsl + so + q, a] = 0.0
                         whn[i * nsl + so + q, a] = 0.0
-        pcount[i] = cnt
-        pfn[i] = sfn
+        wcount[i] = cnt
+        wfn[i] = sfn
         cfx, cfy, cfz, ctx, cty, ctz = fx, fy, fz, tx, ty, tz  # contact forces only
         # body forces
         mg = mi
@@ -577,65 +675,30 @@ def _update_rows(
         uy_ = x[i, 1] + image[i, 1] * ly
         uz_ = x[i, 2] + image[i, 2] * lz
         pg_sum -= mg * (gx * ux_ + gy * uy_ + gz * uz_)
-        mvx = 0.5 * (vx0 + vx1)
-        mvy = 0.5 * (vy0 + vy1)
-        mvz = 0.5 * (vz0 + vz1)
-        mwx = 0.5 * (wx0 + wx1)
-        mwy = 0.5 * (wy0 + wy1)
-        mwz = 0.5 * (wz0 + wz1)
-        # Works over the last step [t_{n-1}, t_n], trapezoidal: ½ (F_{n-1} + F_n) · (x_n − x_{n-1}),
-        # with x_n − x_{n-1} = v_{n-1/2} dt. With the kinetic energy ½ m v_{n-1/2}·v_{n+1/2} this is
-        # the exact discrete work-energy identity of the leapfrog.
-        fnow = (
-            cfx,
-            cfy,
-            cfz,
-            ctx,
-            cty,
-            ctz,
-            -am * mi * mvx,
-            -am * mi * mvy,
-            -am * mi * mvz,
-            -am * ii * mwx,
-            -am * ii * mwy,
-            -am * ii * mwz,
-            lfx,
-            lfy,
-            lfz,
-            ltx,
-            lty,
-            ltz,
-            dfx,
-            dfy,
-            dfz,
-        )
-        valid = ipar[9] != 0
-        wc = 0.0
-        wm = 0.0
-        wl = 0.0
-        wf = 0.0
-        for c in range(NPREV):
-            fc = fnow[c]
-            if valid:
-                dxc = (vx0, vy0, vz0)[c % 3] if (c // 3) % 2 == 0 else (wx0, wy0, wz0)[c % 3]
-                w_ = 0.5 * (fprev[i, c] + fc) * dxc * dt
-                if c < 6:
-                    wc += w_
-                elif c < 12:
-                    wm += w_
-                elif c < 18:
-                    wl += w_
-                else:
-                    wf += w_
-            fprev[i, c] = fc
-        acc[i, 18] = wc
-        d_mass = -wm
-        d_local = -wl
-        w_fluid = wf
+        # the two halves of the trapezoidal works ½ (F_{n−1} + F_n)·v_{n−½} dt (this step's
+        # force on the old half-step velocity) and ½ (F_n + F_{n+1})·v_{n+½} dt (on the new)
+        bc += hdt * (cfx * vx0 + cfy * vy0 + cfz * vz0 + ctx * wx0 + cty * wy0 + ctz * wz0)
+        ac += hdt * (cfx * vx1 + cfy * vy1 + cfz * vz1 + ctx * wx1 + cty * wy1 + ctz * wz1)
+        if am != 0.0:
+            # mass damping force −α m v_n and torque −α I ω_n, at the mid-step velocities
+            fmx = -am * mi * 0.5 * (vx0 + vx1)
+            fmy = -am * mi * 0.5 * (vy0 + vy1)
+            fmz = -am * mi * 0.5 * (vz0 + vz1)
+            tmx = -am * ii * 0.5 * (wx0 + wx1)
+            tmy = -am * ii * 0.5 * (wy0 + wy1)
+            tmz = -am * ii * 0.5 * (wz0 + wz1)
+            bm += hdt * (fmx * vx0 + fmy * vy0 + fmz * vz0 + tmx * wx0 + tmy * wy0 + tmz * wz0)
+            a_m += hdt * (fmx * vx1 + fmy * vy1 + fmz * vz1 + tmx * wx1 + tmy * wy1 + tmz * wz1)
+        if al > 0.0:
+            bl += hdt * (lfx * vx0 + lfy * vy0 + lfz * vz0 + ltx * wx0 + lty * wy0 + ltz * wz0)
+            a_l += hdt * (lfx * vx1 + lfy * vy1 + lfz * vz1 + ltx * wx1 + lty * wy1 + ltz * wz1)
+        if fluid:
+            bf += hdt * (dfx * vx0 + dfy * vy0 + dfz * vz0)
+            af += hdt * (dfx * vx1 + dfy * vy1 + dfz * vz1)
         x[i, 0] += vx1 * dt
         x[i, 1] += vy1 * dt
         x[i, 2] += vz1 * dt
-        acc[i, 17] = -mg * (gx * (ux_ + vx1 * dt) + gy * (uy_ + vy1 * dt) + gz * (uz_ + vz1 * dt))
+        pg_next -= mg * (gx * (ux_ + vx1 * dt) + gy * (uy_ + vy1 * dt) + gz * (uz_ + vz1 * dt))
         ddx = x[i, 0] - xb[i, 0]
         ddy = x[i, 1] - xb[i, 1]
         ddz = x[i, 2] - xb[i, 2]
@@ -654,160 +717,26 @@ def _update_rows(
         ):
             bad[i] = 1
         if bad[i] != 0:
-            nbad = 1
-        acc[i, 5] = kt_sum
-        acc[i, 6] = kr_sum
-        acc[i, 7] = pg_sum
-        acc[i, 8] = kpos
-        acc[i, 9] = e_n
-        acc[i, 10] = e_t
-        acc[i, 11] = d_dash
-        acc[i, 12] = d_fric
-        acc[i, 13] = d_mass
-        acc[i, 14] = d_local
-        acc[i, 15] = w_fluid
-        acc[i, 16] = nfar + 1000.0 * nbad
-
-
-@njit(cache=True, error_model="numpy")
-def pair_forces_serial(
-    x,
-    v,
-    w,
-    rad,
-    mass,
-    inertia,
-    fixed,
-    mat,
-    ptr,
-    nbr,
-    ht,
-    hr,
-    pbuf,
-    pst,
-    pp,
-    periodic,
-    length,
-    dt,
-    olim,
-    acc,
-):
-    """Serial :func:`pair_forces` (small systems: no thread start-up per step)."""
-    n = x.shape[0]
-    if n > 0:
-        _pair_rows(
-            0,
-            n,
-            0,
-            x,
-            v,
-            w,
-            rad,
-            mass,
-            inertia,
-            fixed,
-            mat,
-            ptr,
-            nbr,
-            ht,
-            hr,
-            pbuf,
-            pst,
-            pp,
-            periodic,
-            length,
-            dt,
-            olim,
-            acc,
-        )
-
-
-@njit(cache=True, error_model="numpy")
-def particle_update_serial(
-    x,
-    v,
-    w,
-    rad,
-    mass,
-    inertia,
-    vol,
-    fixed,
-    mat,
-    image,
-    xb,
-    ufl,
-    ptr,
-    rptr,
-    rk,
-    pbuf,
-    pst,
-    wtype,
-    wip,
-    wfp,
-    wdata,
-    woff,
-    wlen,
-    wslot,
-    wnslot,
-    wpp,
-    wht,
-    whr,
-    whn,
-    wfb,
-    scratch,
-    fpar,
-    ipar,
-    pcount,
-    pfn,
-    bad,
-    acc,
-    fprev,
-):
-    """Serial :func:`particle_update`."""
-    n = x.shape[0]
-    if n > 0:
-        _update_rows(
-            0,
-            n,
-            x,
-            v,
-            w,
-            rad,
-            mass,
-            inertia,
-            vol,
-            fixed,
-            mat,
-            image,
-            xb,
-            ufl,
-            ptr,
-            rptr,
-            rk,
-            pbuf,
-            pst,
-            wtype,
-            wip,
-            wfp,
-            wdata,
-            woff,
-            wlen,
-            wslot,
-            wnslot,
-            wpp,
-            wht,
-            whr,
-            whn,
-            wfb,
-            scratch,
-            fpar,
-            ipar,
-            pcount,
-            pfn,
-            bad,
-            acc,
-            fprev,
-        )
+            nbad += 1
+    red[R_KT] = kt_sum
+    red[R_KR] = kr_sum
+    red[R_PG] = pg_sum
+    red[R_KPOS] = kpos
+    red[R_EN] = e_n
+    red[R_ET] = e_t
+    red[R_DD] = d_dash
+    red[R_DF] = d_fric
+    red[R_BC] = bc
+    red[R_BM] = bm
+    red[R_BL] = bl
+    red[R_BF] = bf
+    red[R_AC] = ac
+    red[R_AM] = a_m
+    red[R_AL] = a_l
+    red[R_AF] = af
+    red[R_PGNEXT] = pg_next
+    red[R_FAR] = nfar
+    red[R_BAD] = nbad
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -824,11 +753,7 @@ def particle_update(
     image,
     xb,
     ufl,
-    ptr,
-    rptr,
-    rk,
     pbuf,
-    pst,
     wtype,
     wip,
     wfp,
@@ -841,28 +766,31 @@ def particle_update(
     wht,
     whr,
     whn,
-    wfb,
     scratch,
     fpar,
     ipar,
-    pcount,
-    pfn,
+    wcount,
+    wfn,
     bad,
-    acc,
-    fprev,
+    red,
+    wred,
 ):
     """Gather, walls, body forces, damping and integration of every particle (parallel).
 
-    Per-particle sums in ``acc[i]``: 5 kinetic (shadow) translational, 6 rotational,
-    7 gravitational, 8 kinetic at the new half step, 9–10 elastic normal/tangential of wall
-    contacts, 11 dashpot, 12 friction, 13 mass damping, 14 local damping work, 15 fluid
-    work, 16 ``far + 1000 bad`` flags.
+    Chunk ``c``'s sums in ``red[c]``: kinetic (shadow) translational and rotational
+    energy, gravitational energy, kinetic energy at the new half step, elastic normal and
+    tangential energy, dashpot and friction work of the wall contacts, the first and second
+    halves of the trapezoidal works of the contact, mass-damping, local-damping and fluid
+    forces, the gravitational energy at the new positions, and the counts of particles
+    beyond half the skin and in a bad state (``R_*`` indices). ``wred[c, wall]``: the force
+    of the wall on the chunk's particles.
     """
     n = x.shape[0]
     for c in prange((n + CHUNK - 1) // CHUNK):
+        i0 = np.int64(c) * CHUNK
         _update_rows(
-            c * CHUNK,
-            min(n, (c + 1) * CHUNK),
+            i0,
+            min(np.int64(n), i0 + CHUNK),
             x,
             v,
             w,
@@ -875,11 +803,7 @@ def particle_update(
             image,
             xb,
             ufl,
-            ptr,
-            rptr,
-            rk,
             pbuf,
-            pst,
             wtype,
             wip,
             wfp,
@@ -892,16 +816,137 @@ def particle_update(
             wht,
             whr,
             whn,
-            wfb,
             scratch,
             fpar,
             ipar,
-            pcount,
-            pfn,
+            wcount,
+            wfn,
             bad,
-            acc,
-            fprev,
+            red[c],
+            wred[c],
         )
+
+
+@njit(cache=True, error_model="numpy")
+def _permute_rows(a, perm, block):
+    """``a[q*block:(q+1)*block] = a_old[perm[q]*block:…]`` in place (2-D arrays)."""
+    old = a.copy()
+    for q in range(perm.shape[0]):
+        src = perm[q] * block
+        dst = q * block
+        for b in range(block):
+            for c in range(a.shape[1]):
+                a[dst + b, c] = old[src + b, c]
+
+
+@njit(cache=True, error_model="numpy")
+def _permute(a, perm):
+    """``a[q] = a_old[perm[q]]`` in place (1-D arrays)."""
+    old = a.copy()
+    for q in range(perm.shape[0]):
+        a[q] = old[perm[q]]
+
+
+@njit(cache=True, error_model="numpy")
+def _inverse_masses(mass, inertia, rad, fixed, im, ia):
+    """``1/m`` and ``1/(I + m R²)`` of every particle, 0 for fixed ones."""
+    for i in range(mass.shape[0]):
+        if fixed[i]:
+            im[i] = 0.0
+            ia[i] = 0.0
+        else:
+            im[i] = 1.0 / mass[i]
+            ia[i] = 1.0 / (inertia[i] + mass[i] * rad[i] * rad[i])
+
+
+@njit(cache=True, error_model="numpy")
+def _rebuild(
+    x,
+    v,
+    w,
+    rad,
+    mass,
+    inertia,
+    vol,
+    density,
+    fixed,
+    mat,
+    image,
+    xb,
+    ufl,
+    order,
+    ptr,
+    nbr,
+    ht,
+    hr,
+    wht,
+    whr,
+    whn,
+    lo,
+    length,
+    periodic,
+    skin,
+    sort,
+    par,
+):
+    """New Verlet list (with the histories carried over), after renumbering if ``sort``.
+
+    Returns ``(ptr, nbr, psh, ht, hr, pst, renumbered)``.
+    """
+    n = x.shape[0]
+    wrap_positions(x, image, lo, length, periodic)
+    nc, cell_of, cell_start, cell_particles = build_grid(x, rad, skin, lo, length, periodic)
+    new_of_old = np.empty(n, dtype=np.int64)
+    moved = False
+    if sort:
+        for q in range(n):
+            if cell_particles[q] != q:
+                moved = True
+                break
+    if moved:
+        perm = cell_particles
+        for q in range(n):
+            new_of_old[perm[q]] = q
+        for a2 in (x, v, w, ufl):
+            _permute_rows(a2, perm, 1)
+        _permute_rows(image, perm, 1)
+        for a1 in (rad, mass, inertia, vol, density):
+            _permute(a1, perm)
+        _permute(fixed, perm)
+        _permute(mat, perm)
+        _permute(order, perm)
+        if n > 0 and wht.shape[0] > 0:
+            nsl = wht.shape[0] // n
+            for h in (wht, whr, whn):
+                _permute_rows(h, perm, nsl)
+        cell_of = cell_of[perm]
+        cell_particles = np.arange(n)
+    else:
+        for q in range(n):
+            new_of_old[q] = q
+    nptr, nnbr, npsh = scan_pairs(
+        x,
+        rad,
+        fixed,
+        skin,
+        length,
+        periodic,
+        nc,
+        cell_of,
+        cell_start,
+        cell_particles,
+        sort,
+        par,
+    )
+    np_ = nnbr.shape[0]
+    nht = np.empty((np_, 3))
+    nhr = np.empty((np_, 3))
+    transfer_history(ptr, nbr, ht, hr, new_of_old, nptr, nnbr, nht, nhr)
+    for i in range(n):
+        xb[i, 0] = x[i, 0]
+        xb[i, 1] = x[i, 1]
+        xb[i, 2] = x[i, 2]
+    return nptr, nnbr, npsh, nht, nhr, np.zeros((np_, 2)), moved
 
 
 @njit(cache=True, error_model="numpy")
@@ -914,18 +959,18 @@ def advance(
     mass,
     inertia,
     vol,
+    density,
     fixed,
     mat,
     image,
     xb,
     ufl,
+    order,
     ptr,
     nbr,
-    rptr,
-    rk,
+    psh,
     ht,
     hr,
-    pbuf,
     pst,
     pp,
     wtype,
@@ -940,33 +985,34 @@ def advance(
     wht,
     whr,
     whn,
-    wfb,
     scratch,
     fpar,
     ipar,
     ebuf,
     wimp,
     winst,
-    pcount,
-    pfn,
+    wcount,
+    wfn,
     bad,
     status,
-    fprev,
 ):
     """Run ``nsteps`` steps (see the module docstring).
 
     ``ipar``: 0–2 periodic flags, 3 dim, 4 fluid on, 5 rebuild flag (in/out),
     6 rebuild count (out), 7 step count (out), 8 use the parallel kernels,
-    9 ``fprev`` holds the forces of the previous step, 10 number of threads (per-thread
-    force buffers).
+    9 ``ebuf`` holds the second halves of the last step's works, 10 number of threads
+    (per-thread force buffers), 11 renumber the particles in cell order at rebuilds,
+    12 renumbering count (out).
     ``fpar``: 0 dt, 1–3 gravity, 4 mass damping
     α, 5 local damping, 6 skin, 7–9 box origin, 10–12 box lengths, 13 fluid density,
     14 fluid viscosity, 15 overlap limit (fraction of the radius), 16 energy growth limit,
     17 reference energy, 18 reference gravitational energy, 19 start time, 20 kinetic
     energy of the particles moving with the fluid.
+    ``order[i]``: the user id of particle ``i`` (permuted with the particles).
 
     On a blow-up ``status`` gets ``(code, step, particle, other particle)`` and the run
-    stops after that step. Returns the (possibly rebuilt) neighbour-list arrays.
+    stops after that step. Returns the (possibly rebuilt) neighbour-list arrays
+    ``(ptr, nbr, psh, ht, hr, pst)``.
     """
     n = x.shape[0]
     nw = wtype.shape[0]
@@ -980,29 +1026,66 @@ def advance(
     olim = fpar[15]
     status[0] = OK
     par = ipar[8] != 0
-    acc = np.zeros((n, NACC))
+    sort = ipar[11] != 0
     # per-thread force buffers (force, torque, contact count, Σ|F_n|), cleared by the gather
-    pbuf = np.zeros((max(ipar[10], 1) if par else 1, n, 8))
-    tot = np.zeros(NACC)
+    pbuf = np.zeros((max(ipar[10], 1) if par else 1, n, NBUF))
+    # periodic image shifts of the pairs (codes of scan_pairs)
+    shtab = np.zeros((27, 3))
+    for c in range(27):
+        k = (c // 9 - 1, (c // 3) % 3 - 1, c % 3 - 1)
+        for a in range(3):
+            if periodic[a]:
+                shtab[c, a] = -k[a] * length[a]
+    nch = (n + CHUNK - 1) // CHUNK if par else 1
+    redp = np.zeros((nch, NRP))
+    redu = np.zeros((nch, NRU))
+    wred = np.zeros((nch, nw, 3))
+    tot = np.zeros(NRU)
+    im = np.empty(n)
+    ia = np.empty(n)
+    _inverse_masses(mass, inertia, rad, fixed, im, ia)
+    # flags read from an array: plain bool values (a literal True/False would make Numba
+    # compile the kernels a second time for the literal type)
+    flags = np.zeros(1, dtype=np.bool_)
+    for a in range(pp.shape[0]):
+        for b in range(pp.shape[1]):
+            if pp[a, b, 6] > 0.0:
+                flags[0] = True
+    rolling = flags[0]
     for it in range(nsteps):
         if ipar[5] != 0:
-            wrap_positions(x, image, lo, length, periodic)
-            nptr, nnbr = build_verlet(x, rad, fixed, skin, lo, length, periodic, par)
-            np_ = nnbr.shape[0]
-            nht = np.empty((np_, 3))
-            nhr = np.empty((np_, 3))
-            transfer_history(ptr, nbr, ht, nptr, nnbr, nht)
-            transfer_history(ptr, nbr, hr, nptr, nnbr, nhr)
-            rptr, rk = transpose(nptr, nnbr, n)
-            ptr = nptr
-            nbr = nnbr
-            ht = nht
-            hr = nhr
-            pst = np.zeros((np_, 2))
-            for i in range(n):
-                xb[i, 0] = x[i, 0]
-                xb[i, 1] = x[i, 1]
-                xb[i, 2] = x[i, 2]
+            ptr, nbr, psh, ht, hr, pst, moved = _rebuild(
+                x,
+                v,
+                w,
+                rad,
+                mass,
+                inertia,
+                vol,
+                density,
+                fixed,
+                mat,
+                image,
+                xb,
+                ufl,
+                order,
+                ptr,
+                nbr,
+                ht,
+                hr,
+                wht,
+                whr,
+                whn,
+                lo,
+                length,
+                periodic,
+                skin,
+                sort,
+                par,
+            )
+            if moved:
+                _inverse_masses(mass, inertia, rad, fixed, im, ia)
+                ipar[12] += 1
             ipar[5] = 0
             ipar[6] += 1
         if par:
@@ -1011,22 +1094,22 @@ def advance(
                 v,
                 w,
                 rad,
-                mass,
-                inertia,
-                fixed,
+                im,
+                ia,
                 mat,
                 ptr,
                 nbr,
+                psh,
+                shtab,
                 ht,
                 hr,
                 pbuf,
                 pst,
                 pp,
-                periodic,
-                length,
                 dt,
                 olim,
-                acc,
+                rolling,
+                redp,
             )
             particle_update(
                 x,
@@ -1041,11 +1124,7 @@ def advance(
                 image,
                 xb,
                 ufl,
-                ptr,
-                rptr,
-                rk,
                 pbuf,
-                pst,
                 wtype,
                 wip,
                 wfp,
@@ -1058,40 +1137,43 @@ def advance(
                 wht,
                 whr,
                 whn,
-                wfb,
                 scratch,
                 fpar,
                 ipar,
-                pcount,
-                pfn,
+                wcount,
+                wfn,
                 bad,
-                acc,
-                fprev,
+                redu,
+                wred,
             )
-        else:
-            pair_forces_serial(
+        elif n > 0:
+            _pair_rows(
+                np.int64(0),
+                np.int64(n),
                 x,
                 v,
                 w,
                 rad,
-                mass,
-                inertia,
-                fixed,
+                im,
+                ia,
                 mat,
                 ptr,
                 nbr,
+                psh,
+                shtab,
                 ht,
                 hr,
-                pbuf,
+                pbuf[0],
                 pst,
                 pp,
-                periodic,
-                length,
                 dt,
                 olim,
-                acc,
+                rolling,
+                redp[0],
             )
-            particle_update_serial(
+            _update_rows(
+                np.int64(0),
+                np.int64(n),
                 x,
                 v,
                 w,
@@ -1104,11 +1186,7 @@ def advance(
                 image,
                 xb,
                 ufl,
-                ptr,
-                rptr,
-                rk,
                 pbuf,
-                pst,
                 wtype,
                 wip,
                 wfp,
@@ -1121,57 +1199,41 @@ def advance(
                 wht,
                 whr,
                 whn,
-                wfb,
                 scratch,
                 fpar,
                 ipar,
-                pcount,
-                pfn,
+                wcount,
+                wfn,
                 bad,
-                acc,
-                fprev,
+                redu[0],
+                wred[0],
             )
-        for c in range(NACC):
+        # the chunks' sums, in chunk order (deterministic)
+        e_n = 0.0
+        e_t = 0.0
+        d_dash = 0.0
+        d_fric = 0.0
+        nover = 0.0
+        for c in range(NRU):
             tot[c] = 0.0
-        nover = 0
-        nfar = 0
-        nbad = 0
-        for i in range(n):
-            for c in range(16):
-                tot[c] += acc[i, c]
-            tot[17] += acc[i, 17]
-            tot[18] += acc[i, 18]
-            if acc[i, 4] > 0.0:
-                nover += 1
-            fl = acc[i, 16]
-            if fl >= 1000.0:
-                nbad += 1
-                fl -= 1000.0
-            if fl > 0.0:
-                nfar += 1
-        e_n = tot[0]
-        e_t = tot[1]
-        d_dash = tot[2]
-        d_fric = tot[3]
-        kt = tot[5]
-        kr = tot[6]
-        pg = tot[7]
-        kpos = tot[8]
-        en_w = tot[9]
-        et_w = tot[10]
-        d_dash_w = tot[11]
-        d_fric_w = tot[12]
-        d_mass = tot[13]
-        d_local = tot[14]
-        w_fluid = tot[15]
+        for ch in range(nch):
+            e_n += redp[ch, 0]
+            e_t += redp[ch, 1]
+            d_dash += redp[ch, 2]
+            d_fric += redp[ch, 3]
+            nover += redp[ch, 4]
+            for c in range(NRU):
+                tot[c] += redu[ch, c]
+        en_w = tot[R_EN]
+        et_w = tot[R_ET]
         for wi in range(nw):
             sx = 0.0
             sy = 0.0
             sz = 0.0
-            for i in range(n):
-                sx += wfb[i, wi, 0]
-                sy += wfb[i, wi, 1]
-                sz += wfb[i, wi, 2]
+            for ch in range(nch):
+                sx += wred[ch, wi, 0]
+                sy += wred[ch, wi, 1]
+                sz += wred[ch, wi, 2]
             # force on the wall is minus the force on the particles
             winst[wi, 0] = -sx
             winst[wi, 1] = -sy
@@ -1179,18 +1241,33 @@ def advance(
             wimp[wi, 0] -= sx * dt
             wimp[wi, 1] -= sy * dt
             wimp[wi, 2] -= sz * dt
+        # works over the last step [t_{n−1}, t_n]: the carried second halves plus this
+        # step's first halves (none before the first step)
+        w_c = 0.0
+        w_m = 0.0
+        w_l = 0.0
+        w_f = 0.0
+        if ipar[9] != 0:
+            w_c = ebuf[E_AC] + tot[R_BC]
+            w_m = ebuf[E_AM] + tot[R_BM]
+            w_l = ebuf[E_AL] + tot[R_BL]
+            w_f = ebuf[E_AF] + tot[R_BF]
+        ebuf[E_AC] = tot[R_AC]
+        ebuf[E_AM] = tot[R_AM]
+        ebuf[E_AL] = tot[R_AL]
+        ebuf[E_AF] = tot[R_AF]
         ipar[7] += 1
-        ebuf[E_KT] = kt
-        ebuf[E_KR] = kr
-        ebuf[E_PG] = pg
+        ebuf[E_KT] = tot[R_KT]
+        ebuf[E_KR] = tot[R_KR]
+        ebuf[E_PG] = tot[R_PG]
         # contact dissipation of the step: minus the work of the contact forces (mid-step
         # velocities) minus the change of the elastic energy; split between dashpots and
         # friction in proportion to the per-contact estimates (half-step velocities)
         el_new = e_n + en_w + e_t + et_w
-        d_contact = -tot[18] - (el_new - ebuf[E_EN] - ebuf[E_ET])
-        ebuf[E_DEST] += d_dash + d_dash_w + d_fric + d_fric_w
-        est_dash = abs(d_dash + d_dash_w)
-        est_fric = abs(d_fric + d_fric_w)
+        d_contact = -w_c - (el_new - ebuf[E_EN] - ebuf[E_ET])
+        est_dash = abs(d_dash + tot[R_DD])
+        est_fric = abs(d_fric + tot[R_DF])
+        ebuf[E_DEST] += d_dash + tot[R_DD] + d_fric + tot[R_DF]
         est = est_dash + est_fric
         if est > 0.0:
             ebuf[E_DDASH] += d_contact * est_dash / est
@@ -1199,13 +1276,13 @@ def advance(
         # the start and end of elastic contacts, and stays in the energy-balance residual)
         ebuf[E_EN] = e_n + en_w
         ebuf[E_ET] = e_t + et_w
-        ebuf[E_DMASS] += d_mass
-        ebuf[E_DLOCAL] += d_local
-        ebuf[E_WFLUID] += w_fluid
+        ebuf[E_DMASS] += -w_m
+        ebuf[E_DLOCAL] += -w_l
+        ebuf[E_WFLUID] += w_f
         ebuf[E_TIME] = fpar[19] + it * dt  # time of this force evaluation
-        ebuf[E_POS] = kpos + e_n + en_w + e_t + et_w
+        ebuf[E_POS] = tot[R_KPOS] + el_new
         # blow-up checks
-        if nbad > 0 or nover > 0:
+        if tot[R_BAD] > 0 or nover > 0:
             code = OVERLAP
             who = -1
             other = -1
@@ -1233,9 +1310,9 @@ def advance(
             status[1] = ipar[7]
             status[2] = who
             status[3] = other
-            return ptr, nbr, rptr, rk, ht, hr, pbuf, pst
+            return ptr, nbr, psh, ht, hr, pst
         # energy available: initial kinetic + elastic, gravity released up to x_{n+1}
-        avail = fpar[17] + max(0.0, fpar[18] - tot[17]) + abs(ebuf[E_WFLUID]) + fpar[20]
+        avail = fpar[17] + max(0.0, fpar[18] - tot[R_PGNEXT]) + abs(ebuf[E_WFLUID]) + fpar[20]
         if ebuf[E_POS] > fpar[16] * avail + 1e-300 and fpar[16] > 0.0:
             who = 0
             big = -1.0
@@ -1248,8 +1325,8 @@ def advance(
             status[1] = ipar[7]
             status[2] = who
             status[3] = -1
-            return ptr, nbr, rptr, rk, ht, hr, pbuf, pst
-        if nfar > 0:
+            return ptr, nbr, psh, ht, hr, pst
+        if tot[R_FAR] > 0:
             ipar[5] = 1
         ipar[9] = 1
-    return ptr, nbr, rptr, rk, ht, hr, pbuf, pst
+    return ptr, nbr, psh, ht, hr, pst

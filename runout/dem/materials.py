@@ -68,21 +68,24 @@ LAW_HERTZ = 1
 # Layout of a contact-parameter vector (float64[NPARAM]) read by the kernels:
 #  0 law            1 k_n | E*        2 k_t | G*       3 ζ_n | α_n     4 ζ_t | α_t
 #  5 μ              6 μ_r             7 k_r/(k_t R*²)  8 ζ_r           9 cohesion c
-# derived (filled by _derive): linear 10 2ζ_n√k_n, 11 2ζ_t√k_t, 12 1/k_t;
-#                              Hertz  10 α_n √(4E*/3), 11 α_t √(8G*), 12 unused
-NPARAM = 13
+# derived (filled by _derive): linear 10 2ζ_n√k_n, 11 2ζ_t√k_t, 12 1/k_t, 13 ½;
+#                              Hertz  10 α_n √(4E*/3), 11 α_t √(8G*), 12 unused, 13 ⅖
+# (13: the elastic normal energy is table[13] · F_el · δ)
+NPARAM = 14
 
 
 def _derive(p: np.ndarray) -> np.ndarray:
-    """Fill the derived slots 10–12 (constants the kernel would otherwise recompute)."""
+    """Fill the derived slots 10–13 (constants the kernel would otherwise recompute)."""
     if p[0] == LAW_LINEAR:
         p[10] = 2.0 * p[3] * math.sqrt(p[1])
         p[11] = 2.0 * p[4] * math.sqrt(p[2])
         p[12] = 1.0 / p[2] if p[2] > 0 else 0.0
+        p[13] = 0.5
     else:
         p[10] = p[3] * math.sqrt(4.0 / 3.0 * p[1])
         p[11] = p[4] * math.sqrt(8.0 * p[2])
         p[12] = 0.0
+        p[13] = 0.4
     return p
 
 

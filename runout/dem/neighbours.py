@@ -12,8 +12,15 @@ quadtrees, Delaunay); this module implements the standard combination for sphere
    more than ``skin / 2`` since the build (then two particles may have closed the skin).
    Pairs of two fixed particles are left out.
 3. **History transfer** (:func:`transfer_history`): the tangential and rolling springs of
-   pairs present in both lists are copied by merging the sorted rows; pairs that left the
-   list are forgotten.
+   pairs present in both lists are copied (looked up in the new, sorted rows, through the
+   renumbering of the particles when they were re-sorted); pairs that left the list are
+   forgotten.
+
+**Spatial sorting.** The engine may renumber the particles in the order of their cells
+(the counting sort's ``cell_particles``) at every rebuild, so that particles close in space
+are close in memory. The particles of a cell are then a contiguous range, every pair
+``i < j`` has ``cell(i) <= cell(j)``, and the scan visits only the neighbouring cells
+``c' >= c`` (``sorted_cells=True`` in :func:`scan_pairs`): half the distance tests.
 
 :func:`brute_force_pairs` is the O(N²) reference used by the tests.
 
@@ -30,8 +37,10 @@ from numba import njit, prange
 __all__ = [
     "brute_force_pairs",
     "build_cells",
+    "build_grid",
     "build_verlet",
     "cell_grid_shape",
+    "scan_pairs",
     "transfer_history",
     "transpose",
     "wrap_positions",
@@ -134,6 +143,29 @@ def build_cells(x, origin, size, nc):
 
 
 @njit(cache=True, error_model="numpy")
+def build_grid(x, rad, skin, lo, length, periodic):
+    """The cell grid of the particles and their counting sort into it.
+
+    Cells are at least ``2 R_max + skin`` wide (:func:`cell_grid_shape`).
+
+    Returns
+    -------
+    nc : int64[3]
+        Cell counts.
+    cell_of, cell_start, cell_particles : int64 arrays
+        As :func:`build_cells`.
+    """
+    n = x.shape[0]
+    rmax = 0.0
+    for i in range(n):
+        rmax = max(rmax, rad[i])
+    cutoff = 2.0 * rmax + skin
+    origin, size, nc = cell_grid_shape(x, rad, cutoff, lo, length, periodic)
+    cell_of, cell_start, cell_particles = build_cells(x, origin, size, nc)
+    return nc, cell_of, cell_start, cell_particles
+
+
+@njit(cache=True, error_model="numpy")
 def _min_image(d, a, length, periodic):
     if periodic[a]:
         return d - length[a] * np.rint(d / length[a])
@@ -160,57 +192,83 @@ def _scan_rows(
     skin,
     length,
     periodic,
-    origin,
-    size,
     nc,
     cell_of,
     cell_start,
     cell_particles,
+    sorted_cells,
     ptr,
     nbr,
+    shift,
     count_only,
 ):
-    """Count (or list and sort) the neighbours ``j > i`` of particle ``i``."""
+    """Count (or list and sort) the neighbours ``j > i`` of the particles ``i0 <= i < i1``.
+
+    ``shift[k]``: the periodic image code of pair ``k`` (see :func:`scan_pairs`).
+    """
+    px, py, pz = periodic[0], periodic[1], periodic[2]
+    lx, ly, lz = length[0], length[1], length[2]
+    ilx, ily, ilz = 1.0 / lx, 1.0 / ly, 1.0 / lz
+    f0, n0 = _offsets(nc[0], px)
+    f1, n1 = _offsets(nc[1], py)
+    f2, n2 = _offsets(nc[2], pz)
     for i in range(i0, i1):
         ci = cell_of[i]
         c2 = ci % nc[2]
         c1 = (ci // nc[2]) % nc[1]
         c0 = ci // (nc[1] * nc[2])
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        xi2 = x[i, 2]
+        ri = rad[i]
+        fi = fixed[i]
         cnt = 0
         pos = ptr[i]
-        f0, n0 = _offsets(nc[0], periodic[0])
-        f1, n1 = _offsets(nc[1], periodic[1])
-        f2, n2 = _offsets(nc[2], periodic[2])
         for o0 in range(f0, f0 + n0):
             a0 = c0 + o0
-            if periodic[0]:
+            if px:
                 a0 %= nc[0]
             elif a0 < 0 or a0 >= nc[0]:
                 continue
             for o1 in range(f1, f1 + n1):
                 a1 = c1 + o1
-                if periodic[1]:
+                if py:
                     a1 %= nc[1]
                 elif a1 < 0 or a1 >= nc[1]:
                     continue
                 for o2 in range(f2, f2 + n2):
                     a2 = c2 + o2
-                    if periodic[2]:
+                    if pz:
                         a2 %= nc[2]
                     elif a2 < 0 or a2 >= nc[2]:
                         continue
                     c = (a0 * nc[1] + a1) * nc[2] + a2
+                    if sorted_cells and c < ci:
+                        continue  # all its particles are below i
                     for q in range(cell_start[c], cell_start[c + 1]):
                         j = cell_particles[q]
-                        if j <= i or (fixed[i] and fixed[j]):
+                        if j <= i or (fi and fixed[j]):
                             continue
-                        dx = _min_image(x[i, 0] - x[j, 0], 0, length, periodic)
-                        dy = _min_image(x[i, 1] - x[j, 1], 1, length, periodic)
-                        dz = _min_image(x[i, 2] - x[j, 2], 2, length, periodic)
-                        cut = rad[i] + rad[j] + skin
+                        dx = xi0 - x[j, 0]
+                        dy = xi1 - x[j, 1]
+                        dz = xi2 - x[j, 2]
+                        kx = 0.0
+                        ky = 0.0
+                        kz = 0.0
+                        if px:
+                            kx = np.rint(dx * ilx)
+                            dx -= lx * kx
+                        if py:
+                            ky = np.rint(dy * ily)
+                            dy -= ly * ky
+                        if pz:
+                            kz = np.rint(dz * ilz)
+                            dz -= lz * kz
+                        cut = ri + rad[j] + skin
                         if dx * dx + dy * dy + dz * dz < cut * cut:
                             if not count_only:
                                 nbr[pos] = j
+                                shift[pos] = int(9.0 * (1.0 + kx) + 3.0 * (1.0 + ky) + 1.0 + kz)
                                 pos += 1
                             cnt += 1
         if count_only:
@@ -220,93 +278,139 @@ def _scan_rows(
             s = ptr[i]
             for a in range(s + 1, pos):
                 key = nbr[a]
+                sk = shift[a]
                 b = a - 1
                 while b >= s and nbr[b] > key:
                     nbr[b + 1] = nbr[b]
+                    shift[b + 1] = shift[b]
                     b -= 1
                 nbr[b + 1] = key
+                shift[b + 1] = sk
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def _scan(
+def _scan_parallel(
     x,
     rad,
     fixed,
     skin,
     length,
     periodic,
-    origin,
-    size,
     nc,
     cell_of,
     cell_start,
     cell_particles,
+    sorted_cells,
     ptr,
     nbr,
+    shift,
     count_only,
 ):
     n = x.shape[0]
     for c in prange((n + 255) // 256):
+        i0 = np.int64(c) * 256
         _scan_rows(
-            c * 256,
-            min(n, (c + 1) * 256),
+            i0,
+            min(np.int64(n), i0 + 256),
             x,
             rad,
             fixed,
             skin,
             length,
             periodic,
-            origin,
-            size,
             nc,
             cell_of,
             cell_start,
             cell_particles,
+            sorted_cells,
             ptr,
             nbr,
+            shift,
             count_only,
         )
 
 
 @njit(cache=True, error_model="numpy")
-def _scan_serial(
+def scan_pairs(
     x,
     rad,
     fixed,
     skin,
     length,
     periodic,
-    origin,
-    size,
     nc,
     cell_of,
     cell_start,
     cell_particles,
-    ptr,
-    nbr,
-    count_only,
+    sorted_cells,
+    parallel,
 ):
+    """Half Verlet list (CSR) from a cell grid (:func:`build_grid`).
+
+    ``sorted_cells``: the particles are numbered in cell order (``cell_particles`` is the
+    identity), so only the neighbouring cells ``c' >= c`` are scanned. ``parallel``: scan
+    the particles in parallel.
+
+    Returns
+    -------
+    ptr, nbr : int64 arrays
+        As :func:`build_verlet`.
+    shift : int8[npairs]
+        Periodic image of every pair: ``9 (1 + k_x) + 3 (1 + k_y) + 1 + k_z``, where the
+        minimum-image branch vector is ``x_i − x_j − k·L`` (``k_a ∈ {−1, 0, 1}``, 0 on
+        non-periodic axes; 13: no shift). Positions are wrapped only at rebuilds and move
+        less than the skin in between, so the image of a listed pair does not change
+        until the next rebuild.
+    """
     n = x.shape[0]
-    if n > 0:
-        _scan_rows(
-            0,
-            n,
-            x,
-            rad,
-            fixed,
-            skin,
-            length,
-            periodic,
-            origin,
-            size,
-            nc,
-            cell_of,
-            cell_start,
-            cell_particles,
-            ptr,
-            nbr,
-            count_only,
-        )
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    nbr = np.empty(0, dtype=np.int64)
+    shift = np.empty(0, dtype=np.int8)
+    for count_only in (True, False):
+        if parallel:
+            _scan_parallel(
+                x,
+                rad,
+                fixed,
+                skin,
+                length,
+                periodic,
+                nc,
+                cell_of,
+                cell_start,
+                cell_particles,
+                sorted_cells,
+                ptr,
+                nbr,
+                shift,
+                count_only,
+            )
+        elif n > 0:
+            _scan_rows(
+                np.int64(0),
+                np.int64(n),
+                x,
+                rad,
+                fixed,
+                skin,
+                length,
+                periodic,
+                nc,
+                cell_of,
+                cell_start,
+                cell_particles,
+                sorted_cells,
+                ptr,
+                nbr,
+                shift,
+                count_only,
+            )
+        if count_only:
+            for i in range(n):
+                ptr[i + 1] += ptr[i]
+            nbr = np.empty(ptr[n], dtype=np.int64)
+            shift = np.empty(ptr[n], dtype=np.int8)
+    return ptr, nbr, shift
 
 
 @njit(cache=True, error_model="numpy")
@@ -336,51 +440,24 @@ def build_verlet(x, rad, fixed, skin, lo, length, periodic, parallel=False):
     nbr : int64[npairs]
         Neighbours ``j > i`` of ``i`` are ``nbr[ptr[i]:ptr[i + 1]]``, ascending.
     """
-    n = x.shape[0]
-    rmax = 0.0
-    for i in range(n):
-        rmax = max(rmax, rad[i])
-    cutoff = 2.0 * rmax + skin
-    origin, size, nc = cell_grid_shape(x, rad, cutoff, lo, length, periodic)
-    cell_of, cell_start, cell_particles = build_cells(x, origin, size, nc)
-    ptr = np.zeros(n + 1, dtype=np.int64)
-    nbr = np.empty(0, dtype=np.int64)
-    _scan(
+    nc, cell_of, cell_start, cell_particles = build_grid(x, rad, skin, lo, length, periodic)
+    # flags read from an array: plain bool values (a literal True/False would make Numba
+    # compile scan_pairs a second time for the literal type)
+    flags = np.zeros(2, dtype=np.bool_)
+    flags[1] = parallel
+    ptr, nbr, _ = scan_pairs(
         x,
         rad,
         fixed,
         skin,
         length,
         periodic,
-        origin,
-        size,
         nc,
         cell_of,
         cell_start,
         cell_particles,
-        ptr,
-        nbr,
-        True,
-    )
-    for i in range(n):
-        ptr[i + 1] += ptr[i]
-    nbr = np.empty(ptr[n], dtype=np.int64)
-    _scan(
-        x,
-        rad,
-        fixed,
-        skin,
-        length,
-        periodic,
-        origin,
-        size,
-        nc,
-        cell_of,
-        cell_start,
-        cell_particles,
-        ptr,
-        nbr,
-        False,
+        flags[0],
+        flags[1],
     )
     return ptr, nbr
 
@@ -404,35 +481,52 @@ def transpose(ptr, nbr, n):
 
 
 @njit(cache=True, error_model="numpy")
-def transfer_history(old_ptr, old_nbr, old_h, new_ptr, new_nbr, new_h):
-    """Copy the per-pair history rows of pairs present in both lists (sorted-row merge).
+def transfer_history(
+    old_ptr, old_nbr, old_ht, old_hr, new_of_old, new_ptr, new_nbr, new_ht, new_hr
+):
+    """Carry the per-pair histories of the pairs present in both lists over to the new one.
 
-    ``old_ptr`` may have fewer rows than ``new_ptr`` (particles added since).
+    Parameters
+    ----------
+    old_ptr, old_nbr : int64 arrays
+        The old half list (old particle numbers); it may have fewer rows than the new one
+        (particles added since).
+    old_ht, old_hr : float64[npairs_old, 3]
+        Tangential springs and rolling angles of the old pairs.
+    new_of_old : int64[N]
+        New number of every old particle (the identity when they were not re-sorted).
+    new_ptr, new_nbr : int64 arrays
+        The new half list (rows ascending).
+    new_ht, new_hr : float64[npairs_new, 3]
+        Filled: the history of a pair found in both lists, zero otherwise.
+
+    Only pairs with a non-zero history are looked up (in their new row).
     """
     nold = old_ptr.shape[0] - 1
-    n = new_ptr.shape[0] - 1
-    for i in range(n):
-        for k in range(new_ptr[i], new_ptr[i + 1]):
-            for c in range(new_h.shape[1]):
-                new_h[k, c] = 0.0
-        if i >= nold:
-            continue
-        a = old_ptr[i]
-        ae = old_ptr[i + 1]
-        b = new_ptr[i]
-        be = new_ptr[i + 1]
-        while a < ae and b < be:
-            ja = old_nbr[a]
-            jb = new_nbr[b]
-            if ja == jb:
-                for c in range(new_h.shape[1]):
-                    new_h[b, c] = old_h[a, c]
-                a += 1
-                b += 1
-            elif ja < jb:
-                a += 1
-            else:
-                b += 1
+    new_ht[:, :] = 0.0
+    new_hr[:, :] = 0.0
+    roll = old_hr.shape[0] > 0 and new_hr.shape[0] > 0
+    for i in range(nold):
+        for k in range(old_ptr[i], old_ptr[i + 1]):
+            hz = old_ht[k, 0] == 0.0 and old_ht[k, 1] == 0.0 and old_ht[k, 2] == 0.0
+            if roll:
+                hz = hz and old_hr[k, 0] == 0.0 and old_hr[k, 1] == 0.0 and old_hr[k, 2] == 0.0
+            if hz:
+                continue
+            a = new_of_old[i]
+            b = new_of_old[old_nbr[k]]
+            if a > b:
+                a, b = b, a
+            for q in range(new_ptr[a], new_ptr[a + 1]):
+                jb = new_nbr[q]
+                if jb >= b:
+                    if jb == b:
+                        for c in range(3):
+                            new_ht[q, c] = old_ht[k, c]
+                        if roll:
+                            for c in range(3):
+                                new_hr[q, c] = old_hr[k, c]
+                    break
 
 
 @njit(cache=True, error_model="numpy")

@@ -114,9 +114,17 @@ class Simulation:
         ``numba.get_num_threads()``). None: when there are at least
         ``PARALLEL_THRESHOLD`` particles and more than one thread; below that a thread
         start-up per step costs more than it saves.
+    spatial_sort : bool, optional
+        Renumber the particles internally in the order of their contact-detection cells at
+        every neighbour-list rebuild, so that particles close in space are close in memory
+        (the cost per particle-step then stays flat as N grows). The user-facing particle
+        ids — the indices :meth:`add_particles` returns, the row order of
+        :attr:`positions` and of the results — never change. None: when there are at
+        least ``SORT_THRESHOLD`` particles (below that everything fits in the cache).
     """
 
     PARALLEL_THRESHOLD = 2000
+    SORT_THRESHOLD = 4000
 
     def __init__(
         self,
@@ -136,6 +144,7 @@ class Simulation:
         overlap_limit: float = 0.25,
         energy_growth_limit: float = 1e3,
         parallel: bool | None = None,
+        spatial_sort: bool | None = None,
     ):
         if dim not in (2, 3):
             raise ValueError(f"dim must be 2 or 3, got {dim!r}")
@@ -145,7 +154,7 @@ class Simulation:
             gravity = (0.0, -9.81) if dim == 2 else (0.0, 0.0, -9.81)
         self._gravity = self._to3(gravity, "gravity")
         self._fpar = np.zeros(24)
-        self._ipar = np.zeros(12, dtype=np.int64)
+        self._ipar = np.zeros(14, dtype=np.int64)
         self._fpar[1:4] = self._gravity
         if not (math.isfinite(mass_damping) and mass_damping >= 0):
             raise ValueError(f"mass_damping must be >= 0, got {mass_damping!r}")
@@ -202,6 +211,7 @@ class Simulation:
                 raise ValueError("disk_thickness must be positive")
         self.disk_thickness = disk_thickness
         self.parallel = parallel
+        self.spatial_sort = spatial_sort
 
         self.time = 0.0
         self._nsteps = 0
@@ -219,18 +229,19 @@ class Simulation:
         self._image = np.zeros((n, 3), dtype=np.int64)
         self._xb = np.zeros((n, 3))
         self._ufl = np.zeros((n, 3))
-        self._pcount = np.zeros(n, dtype=np.int64)
-        self._pfn = np.zeros(n)
+        self._wcount = np.zeros(n, dtype=np.int64)  # wall contacts at the last step
+        self._wfn = np.zeros(n)  # their Σ|F_n|
         self._bad = np.zeros(n, dtype=np.int64)
-        self._fprev = np.zeros((n, engine.NPREV))
+        self._order = np.zeros(n, dtype=np.int64)  # internal index -> particle id
+        self._rank = np.zeros(n, dtype=np.int64)  # particle id -> internal index
+        self._nsorts = 0
+        self._sorted = False
         self._ptr = np.zeros(1, dtype=np.int64)
         self._nbr = np.zeros(0, dtype=np.int64)
-        self._rptr = np.zeros(1, dtype=np.int64)
-        self._rk = np.zeros(0, dtype=np.int64)
         self._ht = np.zeros((0, 3))
         self._hr = np.zeros((0, 3))
-        self._pbuf = np.zeros((1, 0, 8))
-        self._pst = np.zeros((0, 2))
+        self._psh = np.zeros(0, dtype=np.int8)  # periodic image of each pair
+        self._pst = np.zeros((0, 2))  # (overlap, normal force) of each pair
         self._materials: list[Material] = []
         self._walls: list[Wall] = []
         self._wall_mats: list[Material] = []
@@ -325,7 +336,6 @@ class Simulation:
             self._whn[:m, : old.shape[1]] = self._whn_old[:m]
         self._whr_old = self._whr
         self._whn_old = self._whn
-        self._wfb = np.zeros((n, nw, 3))
         self._scratch = np.zeros((n, MAX_WALL_CONTACTS, 4))
         self._wimp = (
             np.zeros((nw, 3))
@@ -343,8 +353,6 @@ class Simulation:
         self._whn = np.concatenate([self._whn, np.zeros((n_new, self._nslots, 3))])
         self._whr_old = self._whr
         self._whn_old = self._whn
-        nw = len(self._walls)
-        self._wfb = np.zeros((n + n_new, nw, 3))
         self._scratch = np.zeros((n + n_new, MAX_WALL_CONTACTS, 4))
 
     # ------------------------------------------------------------------ building
@@ -477,7 +485,7 @@ class Simulation:
                         + (
                             f"particle {a - n0} of this call"
                             if a >= n0
-                            else f"existing particle {a}"
+                            else f"existing particle {int(self._order[a])}"
                         )
                         + f" by {rel[k]:.3g} of its radius (tolerance {overlap_tolerance})"
                     )
@@ -499,14 +507,14 @@ class Simulation:
         self._image = np.concatenate([self._image, np.zeros((n, 3), dtype=np.int64)])
         self._xb = np.concatenate([self._xb, x3])
         self._ufl = np.concatenate([self._ufl, np.zeros((n, 3))])
-        self._pcount = np.zeros(n0 + n, dtype=np.int64)
-        self._pfn = np.zeros(n0 + n)
+        self._wcount = np.zeros(n0 + n, dtype=np.int64)
+        self._wfn = np.zeros(n0 + n)
         self._bad = np.zeros(n0 + n, dtype=np.int64)
-        self._fprev = np.concatenate([self._fprev, np.zeros((n, engine.NPREV))])
+        self._order = np.concatenate([self._order, np.arange(n0, n0 + n)])
+        self._sync_order()
         self._ipar[9] = 0
         # pad the neighbour rows of the new particles (no old neighbours)
         self._ptr = np.concatenate([self._ptr, np.full(n, self._ptr[-1])])
-        self._rptr = np.concatenate([self._rptr, np.full(n, self._rptr[-1])])
         self._ipar[5] = 1
         self._e0 = None
         return np.arange(n0, n0 + n)
@@ -537,6 +545,19 @@ class Simulation:
         """Number of particles."""
         return self._x.shape[0]
 
+    # The state arrays are in the internal order (cell order when spatially sorted):
+    # internal row i holds particle id _order[i]; particle id p is internal row _rank[p].
+    def _sync_order(self):
+        """Recompute ``_rank`` from ``_order`` (after a renumbering or added particles)."""
+        self._nsorts = int(self._ipar[12])
+        self._sorted = bool(np.any(self._order != np.arange(self._order.size)))
+        self._rank = np.empty_like(self._order)
+        self._rank[self._order] = np.arange(self._order.size)
+
+    def _by_id(self, a: np.ndarray) -> np.ndarray:
+        """Rows of an internal per-particle array in particle-id order (a copy)."""
+        return a[self._rank] if self._sorted else a.copy()
+
     def _unwrap(self) -> np.ndarray:
         length = np.where(self._periodic, self._hi - self._lo, 0.0)
         return self._x + self._image * length
@@ -544,58 +565,60 @@ class Simulation:
     @property
     def positions(self) -> np.ndarray:
         """Particle centres, (N, dim) (a copy; periodic axes wrapped into the box)."""
-        return self._x[:, self._axes].copy()
+        return self._by_id(self._x)[:, self._axes]
 
     @positions.setter
     def positions(self, value):
         pos = _as_points(value, self.n_particles, self.dim, "position")
-        self._x[:, self._axes] = pos
+        self._x[np.ix_(self._rank, self._axes)] = pos
         self._ipar[5] = 1
 
     @property
     def unwrapped_positions(self) -> np.ndarray:
         """Particle centres with the periodic crossings undone, (N, dim)."""
-        return self._unwrap()[:, self._axes]
+        return self._unwrap()[self._rank][:, self._axes]
 
     @property
     def velocities(self) -> np.ndarray:
         """Particle velocities (at the last half step), (N, dim)."""
-        return self._v[:, self._axes].copy()
+        return self._by_id(self._v)[:, self._axes]
 
     @velocities.setter
     def velocities(self, value):
-        self._v[:, self._axes] = _as_points(value, self.n_particles, self.dim, "velocity")
+        vel = _as_points(value, self.n_particles, self.dim, "velocity")
+        self._v[np.ix_(self._rank, self._axes)] = vel
         self._v[self._fixed] = 0.0
 
     @property
     def spins(self) -> np.ndarray:
         """Angular velocities: (N, 3) in 3-D; (N,) counter-clockwise in 2-D."""
         if self.dim == 2:
-            return -self._w[:, 1].copy()
-        return self._w.copy()
+            return -self._by_id(self._w[:, 1])
+        return self._by_id(self._w)
 
     @spins.setter
     def spins(self, value):
         if self.dim == 2:
-            self._w[:, 1] = -np.broadcast_to(np.asarray(value, float), (self.n_particles,))
+            s = -np.broadcast_to(np.asarray(value, float), (self.n_particles,))
+            self._w[self._rank, 1] = s
         else:
-            self._w[:] = _as_points(value, self.n_particles, 3, "spin")
+            self._w[self._rank] = _as_points(value, self.n_particles, 3, "spin")
         self._w[self._fixed] = 0.0
 
     @property
     def radii(self) -> np.ndarray:
         """Particle radii, (N,)."""
-        return self._rad.copy()
+        return self._by_id(self._rad)
 
     @property
     def masses(self) -> np.ndarray:
         """Particle masses, (N,)."""
-        return self._mass.copy()
+        return self._by_id(self._mass)
 
     @property
     def inertias(self) -> np.ndarray:
         """Moments of inertia, (N,)."""
-        return self._inertia.copy()
+        return self._by_id(self._inertia)
 
     @property
     def n_steps(self) -> int:
@@ -747,6 +770,10 @@ class Simulation:
             par = self.n_particles >= self.PARALLEL_THRESHOLD and numba.get_num_threads() > 1
         self._ipar[8] = int(bool(par))
         self._ipar[10] = numba.get_num_threads()
+        srt = self.spatial_sort
+        if srt is None:
+            srt = self.n_particles >= self.SORT_THRESHOLD
+        self._ipar[11] = int(bool(srt))
         self._fpar[6] = skin
         return dt
 
@@ -771,7 +798,7 @@ class Simulation:
 
     def _probe_energy(self) -> dict:
         """Energy at the current time from one trial step on a copy of the state."""
-        clone = self._clone_arrays()
+        state, hist = self._clone_arrays()
         ebuf = np.zeros(E_FIELDS)
         fpar = self._fpar.copy()
         fpar[16] = 0.0
@@ -780,58 +807,57 @@ class Simulation:
         fpar[19] = self.time
         engine.advance(
             1,
-            *clone[:20],
+            *state,
             self._pp,
-            *self._wall_args(clone),
+            *self._wall_args(hist),
             fpar,
             ipar,
             ebuf,
             np.zeros_like(self._wimp),
             np.zeros_like(self._winst),
-            np.zeros_like(self._pcount),
-            np.zeros_like(self._pfn),
+            np.zeros_like(self._wcount),
+            np.zeros_like(self._wfn),
             np.zeros_like(self._bad),
             np.zeros(4, dtype=np.int64),
-            self._fprev.copy(),
         )
         return self._energy_dict(ebuf, cumulative=False)
 
-    def _clone_arrays(self):
+    def _state_arrays(self):
+        """The per-particle and per-pair arrays :func:`engine.advance` takes first."""
         return (
-            [
-                a.copy()
-                for a in (
-                    self._x,
-                    self._v,
-                    self._w,
-                    self._rad,
-                    self._mass,
-                    self._inertia,
-                    self._vol,
-                    self._fixed,
-                    self._mat,
-                    self._image,
-                    self._xb,
-                    self._ufl,
-                    self._ptr,
-                    self._nbr,
-                    self._rptr,
-                    self._rk,
-                    self._ht,
-                    self._hr,
-                    self._pbuf,
-                    self._pst,
-                )
-            ]
-            + [None]
-            + [a.copy() for a in (self._wht, self._whr, self._whn, self._wfb, self._scratch)]
+            self._x,
+            self._v,
+            self._w,
+            self._rad,
+            self._mass,
+            self._inertia,
+            self._vol,
+            self._density,
+            self._fixed,
+            self._mat,
+            self._image,
+            self._xb,
+            self._ufl,
+            self._order,
+            self._ptr,
+            self._nbr,
+            self._psh,
+            self._ht,
+            self._hr,
+            self._pst,
         )
 
-    def _wall_args(self, clone=None):
-        if clone is None:
-            wht, whr, whn, wfb, scr = self._wht, self._whr, self._whn, self._wfb, self._scratch
+    def _clone_arrays(self):
+        return (
+            [a.copy() for a in self._state_arrays()],
+            [a.copy() for a in (self._wht, self._whr, self._whn, self._scratch)],
+        )
+
+    def _wall_args(self, hist=None):
+        if hist is None:
+            wht, whr, whn, scr = self._wht, self._whr, self._whn, self._scratch
         else:
-            wht, whr, whn, wfb, scr = clone[21:26]
+            wht, whr, whn, scr = hist
         return (
             self._wtype,
             self._wip,
@@ -846,7 +872,6 @@ class Simulation:
             wht.reshape(-1, 3),
             whr.reshape(-1, 3),
             whn.reshape(-1, 3),
-            wfb,
             scr,
         )
 
@@ -874,32 +899,13 @@ class Simulation:
             m = min(chunk, nsteps - done)
             if self.fluid is not None:
                 u = self.fluid.velocity_at(self.positions, self.time, self.dim)
-                self._ufl[:, self._axes] = u
+                self._ufl[np.ix_(self._rank, self._axes)] = u
                 # the fluid can bring the particles up to its speed: energy it may supply
-                self._fpar[20] = max(self._fpar[20], float(np.sum(self._mass * (u**2).sum(1))))
+                self._fpar[20] = max(self._fpar[20], float(np.sum(self.masses * (u**2).sum(1))))
             self._fpar[19] = self.time
             out = engine.advance(
                 m,
-                self._x,
-                self._v,
-                self._w,
-                self._rad,
-                self._mass,
-                self._inertia,
-                self._vol,
-                self._fixed,
-                self._mat,
-                self._image,
-                self._xb,
-                self._ufl,
-                self._ptr,
-                self._nbr,
-                self._rptr,
-                self._rk,
-                self._ht,
-                self._hr,
-                self._pbuf,
-                self._pst,
+                *self._state_arrays(),
                 self._pp,
                 *self._wall_args(),
                 self._fpar,
@@ -907,22 +913,14 @@ class Simulation:
                 self._ebuf,
                 self._wimp,
                 self._winst,
-                self._pcount,
-                self._pfn,
+                self._wcount,
+                self._wfn,
                 self._bad,
                 self._status,
-                self._fprev,
             )
-            (
-                self._ptr,
-                self._nbr,
-                self._rptr,
-                self._rk,
-                self._ht,
-                self._hr,
-                self._pbuf,
-                self._pst,
-            ) = out
+            self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst = out
+            if self._ipar[12] != self._nsorts:
+                self._sync_order()
             if self._status[0] != 0:
                 taken = int(self._status[1]) - self._nsteps
                 self._nsteps = int(self._status[1])
@@ -933,14 +931,17 @@ class Simulation:
             done += m
 
     def _raise_instability(self):
-        code, step, who, other = (int(s) for s in self._status)
+        code, step, iwho, iother = (int(s) for s in self._status)
         reason = _REASONS.get(code, "unknown")
         self.record()
+        # internal rows -> particle ids
+        who = int(self._order[iwho]) if iwho >= 0 else -1
+        other = int(self._order[iother]) if iother >= 0 else -1
         where = f"particle {who}"
         if code == 2 and other >= 0:
             where += f" (overlap with particle {other})"
-        if who >= 0:
-            pos = self._x[who, self._axes]
+        if iwho >= 0:
+            pos = self._x[iwho, self._axes]
             where += f" at {np.array2string(pos, precision=4)}"
         raise InstabilityError(
             f"DEM run became unstable at step {step} (t = {self.time:.6g} s, dt = "
@@ -1040,15 +1041,49 @@ class Simulation:
         return res / scale
 
     # ------------------------------------------------------------------ contacts
+    @property
+    def _pcount(self) -> np.ndarray:
+        """Contacts of every particle at the last force evaluation (internal order)."""
+        n = self.n_particles
+        ii = np.repeat(np.arange(n), np.diff(self._ptr))
+        on = self._pst[:, 0] > 0.0
+        return (
+            self._wcount
+            + np.bincount(ii[on], minlength=n)
+            + np.bincount(self._nbr[on], minlength=n)
+        )
+
+    def _contact_force_sums(self) -> np.ndarray:
+        """Σ|F_n| over the contacts of every particle at the last force evaluation."""
+        n = self.n_particles
+        ii = np.repeat(np.arange(n), np.diff(self._ptr))
+        on = self._pst[:, 0] > 0.0
+        fn = np.abs(self._pst[on, 1])
+        return (
+            self._wfn
+            + np.bincount(ii[on], weights=fn, minlength=n)
+            + np.bincount(self._nbr[on], weights=fn, minlength=n)
+        )
+
+    def _pairs_by_id(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+        """Internal pairs as particle-id pairs ``(i, j)``, ``i < j``, sorted by (i, j)."""
+        if self._sorted:
+            a, b = self._order[ii], self._order[jj]
+            ii, jj = np.minimum(a, b), np.maximum(a, b)
+            srt = np.lexsort((jj, ii))
+            ii, jj = ii[srt], jj[srt]
+        return np.column_stack([ii, jj]).astype(np.int64)
+
     def neighbour_pairs(self) -> np.ndarray:
         """Pairs ``(i, j)``, ``i < j``, of the current Verlet list, (npairs, 2)."""
         ii = np.repeat(np.arange(self.n_particles), np.diff(self._ptr))
-        return np.column_stack([ii, self._nbr])
+        return self._pairs_by_id(ii, self._nbr)
 
     def contact_pairs(self) -> np.ndarray:
         """Pairs ``(i, j)`` in contact at the last force evaluation, (ncontacts, 2)."""
-        pairs = self.neighbour_pairs()
-        return pairs[self._pst[:, 0] > 0.0] if pairs.size else pairs
+        ii = np.repeat(np.arange(self.n_particles), np.diff(self._ptr))
+        on = self._pst[:, 0] > 0.0
+        return self._pairs_by_id(ii[on], self._nbr[on])
 
     def brute_force_pairs(self, extra: float = 0.0) -> np.ndarray:
         """O(N²) reference: pairs closer than ``R_i + R_j + extra`` (tests)."""
@@ -1059,7 +1094,7 @@ class Simulation:
         if pairs.size:
             keep = ~(self._fixed[pairs[:, 0]] & self._fixed[pairs[:, 1]])
             pairs = pairs[keep]
-        return pairs
+        return self._pairs_by_id(pairs[:, 0], pairs[:, 1])
 
     # ------------------------------------------------------------------ output
     def record(self) -> None:
@@ -1070,9 +1105,10 @@ class Simulation:
         self._wimp_last = self._wimp.copy()
         self._t_last_record = self.time
         n = self.n_particles
-        cnt = self._pcount.astype(float)
+        cnt = self._by_id(self._pcount).astype(float)
+        pfn = self._by_id(self._contact_force_sums())
         with np.errstate(invalid="ignore", divide="ignore"):
-            mfn = np.where(cnt > 0, self._pfn / np.maximum(cnt, 1), 0.0)
+            mfn = np.where(cnt > 0, pfn / np.maximum(cnt, 1), 0.0)
         e = (
             self._energy_dict(self._ebuf)
             if self.n_steps
