@@ -155,9 +155,13 @@ def _pair_rows(
         for k in range(ptr[i], ptr[i + 1]):
             j = nbr[k]
             c = psh[k]
-            dx = xi0 - x[j, 0] + shtab[c, 0]
-            dy = xi1 - x[j, 1] + shtab[c, 1]
-            dz = xi2 - x[j, 2] + shtab[c, 2]
+            dx = xi0 - x[j, 0]
+            dy = xi1 - x[j, 1]
+            dz = xi2 - x[j, 2]
+            if c != 13:  # a periodic image (rare: the branch is cheaper than the add)
+                dx += shtab[c, 0]
+                dy += shtab[c, 1]
+                dz += shtab[c, 2]
             rj = rad[j]
             rs = ri + rj
             r2 = dx * dx + dy * dy + dz * dz
@@ -399,7 +403,6 @@ def _update_rows(
     am = fpar[4]
     al = fpar[5]
     half_skin2 = (0.5 * fpar[6]) ** 2
-    lx, ly, lz = fpar[10], fpar[11], fpar[12]
     rho_f = fpar[13]
     mu_f = fpar[14]
     olim = fpar[15]
@@ -453,11 +456,12 @@ def _update_rows(
             tz += pbuf[t, i, 5]
             for c in range(NBUF):
                 pbuf[t, i, c] = 0.0
-        bad[i] = 0
         if fixed[i]:
-            wcount[i] = 0
-            wfn[i] = 0.0
+            if nw > 0:
+                wcount[i] = 0
+                wfn[i] = 0.0
             continue
+        code = OK
         ri = rad[i]
         mi = mass[i]
         ii = inertia[i]
@@ -595,15 +599,16 @@ def _update_rows(
                 cnt += 1
                 sfn += abs(fn)
                 if delta > olim * ri:
-                    bad[i] = 2
+                    code = OVERLAP
             for q in range(ns):
                 if not (used >> q) & 1:
                     for a in range(3):
                         wht[i * nsl + so + q, a] = 0.0
                         whr[i * nsl + so + q, a] = 0.0
                         whn[i * nsl + so + q, a] = 0.0
-        wcount[i] = cnt
-        wfn[i] = sfn
+        if nw > 0:
+            wcount[i] = cnt
+            wfn[i] = sfn
         cfx, cfy, cfz, ctx, cty, ctz = fx, fy, fz, tx, ty, tz  # contact forces only
         # body forces
         mg = mi
@@ -654,12 +659,14 @@ def _update_rows(
         # central differences with mass-proportional damping
         vx0, vy0, vz0 = v[i, 0], v[i, 1], v[i, 2]
         wx0, wy0, wz0 = w[i, 0], w[i, 1], w[i, 2]
-        vx1 = (vx0 * c1 + fx * dt / mi) * c2
-        vy1 = (vy0 * c1 + fy * dt / mi) * c2
-        vz1 = (vz0 * c1 + fz * dt / mi) * c2
-        wx1 = (wx0 * c1 + tx * dt / ii) * c2
-        wy1 = (wy0 * c1 + ty * dt / ii) * c2
-        wz1 = (wz0 * c1 + tz * dt / ii) * c2
+        dtm = dt / mi
+        dti = dt / ii
+        vx1 = (vx0 * c1 + fx * dtm) * c2
+        vy1 = (vy0 * c1 + fy * dtm) * c2
+        vz1 = (vz0 * c1 + fz * dtm) * c2
+        wx1 = (wx0 * c1 + tx * dti) * c2
+        wy1 = (wy0 * c1 + ty * dti) * c2
+        wz1 = (wz0 * c1 + tz * dti) * c2
         v[i, 0] = vx1
         v[i, 1] = vy1
         v[i, 2] = vz1
@@ -671,9 +678,11 @@ def _update_rows(
         kpos += 0.5 * mi * (vx1 * vx1 + vy1 * vy1 + vz1 * vz1) + 0.5 * ii * (
             wx1 * wx1 + wy1 * wy1 + wz1 * wz1
         )
-        ux_ = x[i, 0] + image[i, 0] * lx
-        uy_ = x[i, 1] + image[i, 1] * ly
-        uz_ = x[i, 2] + image[i, 2] * lz
+        # gravitational energy of the wrapped positions (the part of the periodic images is
+        # added by advance: it changes only when positions are wrapped, at rebuilds)
+        ux_ = x[i, 0]
+        uy_ = x[i, 1]
+        uz_ = x[i, 2]
         pg_sum -= mg * (gx * ux_ + gy * uy_ + gz * uz_)
         # the two halves of the trapezoidal works ½ (F_{n−1} + F_n)·v_{n−½} dt (this step's
         # force on the old half-step velocity) and ½ (F_n + F_{n+1})·v_{n+½} dt (on the new)
@@ -704,19 +713,11 @@ def _update_rows(
         ddz = x[i, 2] - xb[i, 2]
         if ddx * ddx + ddy * ddy + ddz * ddz > half_skin2:
             nfar += 1
-        if not (
-            math.isfinite(x[i, 0])
-            and math.isfinite(x[i, 1])
-            and math.isfinite(x[i, 2])
-            and math.isfinite(vx1)
-            and math.isfinite(vy1)
-            and math.isfinite(vz1)
-            and math.isfinite(wx1)
-            and math.isfinite(wy1)
-            and math.isfinite(wz1)
-        ):
-            bad[i] = 1
-        if bad[i] != 0:
+        # a NaN or infinity anywhere makes the sum non-finite
+        if not math.isfinite(x[i, 0] + x[i, 1] + x[i, 2] + vx1 + vy1 + vz1 + wx1 + wy1 + wz1):
+            code = NONFINITE
+        if code != OK:
+            bad[i] = code
             nbad += 1
     red[R_KT] = kt_sum
     red[R_KR] = kr_sum
@@ -857,6 +858,25 @@ def _inverse_masses(mass, inertia, rad, fixed, im, ia):
         else:
             im[i] = 1.0 / mass[i]
             ia[i] = 1.0 / (inertia[i] + mass[i] * rad[i] * rad[i])
+
+
+@njit(cache=True, error_model="numpy")
+def _image_energy(mass, vol, fixed, image, fpar, ipar):
+    """Gravitational energy ``−Σ (m − ρ_f V) g·(k L)`` of the periodic images ``k``."""
+    e = 0.0
+    if ipar[0] == 0 and ipar[1] == 0 and ipar[2] == 0:
+        return e
+    rho_f = fpar[13] if ipar[4] != 0 else 0.0
+    for i in range(mass.shape[0]):
+        if fixed[i]:
+            continue
+        mg = mass[i] - rho_f * vol[i]
+        e -= mg * (
+            fpar[1] * image[i, 0] * fpar[10]
+            + fpar[2] * image[i, 1] * fpar[11]
+            + fpar[3] * image[i, 2] * fpar[12]
+        )
+    return e
 
 
 @njit(cache=True, error_model="numpy")
@@ -1044,6 +1064,9 @@ def advance(
     im = np.empty(n)
     ia = np.empty(n)
     _inverse_masses(mass, inertia, rad, fixed, im, ia)
+    pg_img = _image_energy(mass, vol, fixed, image, fpar, ipar)
+    for i in range(n):
+        bad[i] = 0
     # flags read from an array: plain bool values (a literal True/False would make Numba
     # compile the kernels a second time for the literal type)
     flags = np.zeros(1, dtype=np.bool_)
@@ -1086,6 +1109,7 @@ def advance(
             if moved:
                 _inverse_masses(mass, inertia, rad, fixed, im, ia)
                 ipar[12] += 1
+            pg_img = _image_energy(mass, vol, fixed, image, fpar, ipar)
             ipar[5] = 0
             ipar[6] += 1
         if par:
@@ -1259,7 +1283,7 @@ def advance(
         ipar[7] += 1
         ebuf[E_KT] = tot[R_KT]
         ebuf[E_KR] = tot[R_KR]
-        ebuf[E_PG] = tot[R_PG]
+        ebuf[E_PG] = tot[R_PG] + pg_img
         # contact dissipation of the step: minus the work of the contact forces (mid-step
         # velocities) minus the change of the elastic energy; split between dashpots and
         # friction in proportion to the per-contact estimates (half-step velocities)
@@ -1312,7 +1336,8 @@ def advance(
             status[3] = other
             return ptr, nbr, psh, ht, hr, pst
         # energy available: initial kinetic + elastic, gravity released up to x_{n+1}
-        avail = fpar[17] + max(0.0, fpar[18] - tot[R_PGNEXT]) + abs(ebuf[E_WFLUID]) + fpar[20]
+        pg_next = tot[R_PGNEXT] + pg_img
+        avail = fpar[17] + max(0.0, fpar[18] - pg_next) + abs(ebuf[E_WFLUID]) + fpar[20]
         if ebuf[E_POS] > fpar[16] * avail + 1e-300 and fpar[16] > 0.0:
             who = 0
             big = -1.0
