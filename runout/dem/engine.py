@@ -132,7 +132,10 @@ def _pair_rows(
     d_dash = 0.0
     d_fric = 0.0
     nbad = 0
-    for i in range(i0, i1):
+    # unsigned indices throughout: Numba then omits the negative-index wraparound test of
+    # every array access (a fifth of the kernel's time)
+    one = np.uint64(1)
+    for i in range(np.uint64(i0), np.uint64(i1)):
         xi0 = x[i, 0]
         xi1 = x[i, 1]
         xi2 = x[i, 2]
@@ -145,20 +148,20 @@ def _pair_rows(
         ri = rad[i]
         imi = im[i]
         iai = ia[i]
-        mi_ = mat[i]
+        mi_ = np.uint64(mat[i])
         sfx = 0.0
         sfy = 0.0
         sfz = 0.0
         stx = 0.0
         sty = 0.0
         stz = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = nbr[k]
-            c = psh[k]
+        for k in range(np.uint64(ptr[i]), np.uint64(ptr[i + one])):
+            j = np.uint64(nbr[k])
+            c = np.uint64(psh[k])
             dx = xi0 - x[j, 0]
             dy = xi1 - x[j, 1]
             dz = xi2 - x[j, 2]
-            if c != 13:  # a periodic image (rare: the branch is cheaper than the add)
+            if c != np.uint64(13):  # a periodic image (rare: the branch is cheaper than the add)
                 dx += shtab[c, 0]
                 dy += shtab[c, 1]
                 dz += shtab[c, 2]
@@ -200,7 +203,7 @@ def _pair_rows(
             vx = vi0 - v[j, 0] - (sy * nz - sz * ny)
             vy = vi1 - v[j, 1] - (sz * nx - sx * nz)
             vz = vi2 - v[j, 2] - (sx * ny - sy * nx)
-            mj_ = mat[j]
+            mj_ = np.uint64(mat[j])
             fx, fy, fz, cx, cy, cz, fn, afn, kt, en, et, dd, df, hx, hy, hz = contact_law(
                 pp[mi_, mj_, 0],
                 pp[mi_, mj_, 1],
@@ -437,7 +440,11 @@ def _update_rows(
     af = 0.0
     nfar = 0
     nbad = 0
-    for i in range(i0, i1):
+    nbc = np.uint64(NBUF)
+    # unsigned particle index (no wraparound test per array access); ``ib`` is the signed
+    # first wall-history row of the particle
+    for i in range(np.uint64(i0), np.uint64(i1)):
+        ib = np.int64(i) * nsl
         fx = 0.0
         fy = 0.0
         fz = 0.0
@@ -447,14 +454,14 @@ def _update_rows(
         cnt = 0
         sfn = 0.0
         # gather this particle's contact forces from the per-thread buffers, and clear them
-        for t in range(nt):
+        for t in range(np.uint64(nt)):
             fx += pbuf[t, i, 0]
             fy += pbuf[t, i, 1]
             fz += pbuf[t, i, 2]
             tx += pbuf[t, i, 3]
             ty += pbuf[t, i, 4]
             tz += pbuf[t, i, 5]
-            for c in range(NBUF):
+            for c in range(nbc):
                 pbuf[t, i, c] = 0.0
         if fixed[i]:
             if nw > 0:
@@ -495,7 +502,7 @@ def _update_rows(
                     for q in range(ns):
                         if (used >> q) & 1:
                             continue
-                        hq = i * nsl + so + q
+                        hq = ib + so + q
                         dot = whn[hq, 0] * nx + whn[hq, 1] * ny + whn[hq, 2] * nz
                         if dot > best:
                             best = dot
@@ -504,7 +511,7 @@ def _update_rows(
                         for q in range(ns):
                             if (used >> q) & 1:
                                 continue
-                            hq = i * nsl + so + q
+                            hq = ib + so + q
                             if whn[hq, 0] == 0.0 and whn[hq, 1] == 0.0 and whn[hq, 2] == 0.0:
                                 s = so + q
                                 break
@@ -514,10 +521,10 @@ def _update_rows(
                                 s = so + q
                                 break
                         for a in range(3):
-                            wht[i * nsl + s, a] = 0.0
-                            whr[i * nsl + s, a] = 0.0
+                            wht[ib + s, a] = 0.0
+                            whr[ib + s, a] = 0.0
                 used |= 1 << (s - so)
-                row = i * nsl + s
+                row = ib + s
                 whn[row, 0] = nx
                 whn[row, 1] = ny
                 whn[row, 2] = nz
@@ -603,9 +610,9 @@ def _update_rows(
             for q in range(ns):
                 if not (used >> q) & 1:
                     for a in range(3):
-                        wht[i * nsl + so + q, a] = 0.0
-                        whr[i * nsl + so + q, a] = 0.0
-                        whn[i * nsl + so + q, a] = 0.0
+                        wht[ib + so + q, a] = 0.0
+                        whr[ib + so + q, a] = 0.0
+                        whn[ib + so + q, a] = 0.0
         if nw > 0:
             wcount[i] = cnt
             wfn[i] = sfn
