@@ -1322,7 +1322,8 @@ def advance(
                     code = NONFINITE
                     who = i
                     break
-            if who < 0:
+            if who < 0 and nover > 0:
+                # the pair with the largest overlap (relative to the smaller radius)
                 worst = -1.0
                 for i in range(n):
                     for k in range(ptr[i], ptr[i + 1]):
@@ -1332,10 +1333,11 @@ def advance(
                             worst = rr
                             who = i
                             other = j
+            if who < 0:
+                # else the particle too deep in a wall
                 for i in range(n):
                     if bad[i] == OVERLAP:
-                        if who < 0:
-                            who = i
+                        who = i
                         break
             status[0] = code
             status[1] = ipar[7]

@@ -500,7 +500,9 @@ def transfer_history(
     new_ht, new_hr : float64[npairs_new, 3]
         Filled: the history of a pair found in both lists, zero otherwise.
 
-    Only pairs with a non-zero history are looked up (in their new row).
+    Only pairs with a non-zero history are looked up (in their new row). A pair whose two
+    particles swapped order in the renumbering gets its history negated (the springs are
+    displacements of the first particle of the pair relative to the second).
     """
     nold = old_ptr.shape[0] - 1
     new_ht[:, :] = 0.0
@@ -515,17 +517,21 @@ def transfer_history(
                 continue
             a = new_of_old[i]
             b = new_of_old[old_nbr[k]]
+            sign = 1.0
             if a > b:
+                # the pair is now (b, a): its springs, relative displacements of the first
+                # particle against the second, change sign
                 a, b = b, a
+                sign = -1.0
             for q in range(new_ptr[a], new_ptr[a + 1]):
                 jb = new_nbr[q]
                 if jb >= b:
                     if jb == b:
                         for c in range(3):
-                            new_ht[q, c] = old_ht[k, c]
+                            new_ht[q, c] = sign * old_ht[k, c]
                         if roll:
                             for c in range(3):
-                                new_hr[q, c] = old_hr[k, c]
+                                new_hr[q, c] = sign * old_hr[k, c]
                     break
 
 
