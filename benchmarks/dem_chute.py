@@ -12,13 +12,24 @@ A Hertz–Mindlin variant (E = 1e7, ν = 0.25, e = 0.9, μ = 0.5) runs against L
 
 Reported: particle-steps per second (all particles, frozen ones included, as LAMMPS's
 "atom-steps") on 1 and 2 threads, the first-call compile time (a fresh process with an
-empty Numba cache), the ratio to LAMMPS on 1 process and on 2 MPI ranks (same run, best of
-``--repeats``), and the cost per particle-step for N = 1e3 … 1e5.
+empty Numba cache), the ratio to LAMMPS on 1 process and on 2 MPI ranks, and the cost per
+particle-step for N = 1e3 … 1e5.
+
+Protocol: every timed run starts from the same initial state, as LAMMPS does (a new
+simulation, 10 untimed steps — compilation from the cache and the first neighbour list —
+then ``--steps`` timed steps); the repeats of ours and of LAMMPS/LIGGGHTS (and of the
+``--baseline`` code) are interleaved, and the best of ``--repeats`` of each is kept, so
+that the load of a shared machine affects them alike. The N-scaling runs the same number
+of steps from the same kind of initial state for every N (the cost per particle-step of
+the chute changes as its packing evolves, so unequal step counts would not compare).
 
 Run from the repository root::
 
     python benchmarks/dem_chute.py            # full benchmark (several minutes)
     python benchmarks/dem_chute.py --quick    # smaller, for a smoke test
+    # also time another source tree (e.g. an older commit) in the same run:
+    git archive <commit> runout | tar -x -C /tmp/base
+    python benchmarks/dem_chute.py --baseline /tmp/base
 
 Results go to ``benchmarks/results/dem_chute.json``.
 """
@@ -141,26 +152,70 @@ def build_sim(pos, frozen, box, law="linear"):
     return sim
 
 
-def time_ours(pos, frozen, box, steps, threads, law="linear", repeats=2):
+def time_ours(pos, frozen, box, steps, threads, law="linear", spatial_sort=None):
+    """One timed run from the initial state: a new simulation, 10 untimed steps, ``steps``."""
     import numba
 
     numba.set_num_threads(threads)
     sim = build_sim(pos, frozen, box, law)
+    if spatial_sort is not None:
+        sim.spatial_sort = spatial_sort
     sim.step(10)  # compile (cached) and first neighbour list
-    best = math.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        sim.step(steps)
-        best = min(best, time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    sim.step(steps)
+    sec = time.perf_counter() - t0
     return {
-        "seconds": best,
+        "seconds": sec,
         "steps": steps,
-        "particle_steps_per_s": pos.shape[0] * steps / best,
+        "particle_steps_per_s": pos.shape[0] * steps / sec,
         "rebuilds": sim.n_rebuilds,
         "contacts_per_particle": 2.0 * len(sim.contact_pairs()) / pos.shape[0],
         "threads": threads,
         "parallel_kernels": bool(sim._ipar[8]),
+        "spatially_sorted": bool(getattr(sim, "_sorted", False)),
     }
+
+
+def _best(runs):
+    ok = [r for r in runs if r and "error" not in r]
+    if not ok:
+        return runs[-1] if runs else None
+    best = dict(min(ok, key=lambda r: r["seconds"]))
+    best["repeats"] = len(ok)
+    return best
+
+
+BASELINE_SNIPPET = r"""
+import json, sys
+sys.path.insert(0, {bench!r})
+import dem_chute as b
+sys.path.insert(0, {root!r})  # runout from the baseline tree
+pos, frozen, box = b.chute_positions({n})
+r = b.time_ours(pos, frozen, box, {steps}, {threads}, {law!r})
+import runout
+r["runout_file"] = runout.__file__
+print("RESULT", json.dumps(r))
+"""
+
+
+def time_baseline(root, n, steps, threads, law):
+    """:func:`time_ours` of the ``runout`` in another source tree, in a subprocess."""
+    code = BASELINE_SNIPPET.format(
+        bench=str(Path(__file__).resolve().parent),
+        root=str(root),
+        n=n,
+        steps=steps,
+        threads=threads,
+        law=law,
+    )
+    env = dict(os.environ, PYTHONPATH=str(root))
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=3600
+    )
+    for line in out.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[7:])
+    return {"error": out.stderr[-2000:]}
 
 
 # ---------------------------------------------------------------- LAMMPS / LIGGGHTS decks
@@ -267,17 +322,6 @@ def run_external(exe: str, deck: str, workdir: Path, ranks: int, tag: str):
     }
 
 
-def best_external(exe, deck, workdir, ranks, tag, repeats):
-    best = None
-    for _ in range(repeats):
-        r = run_external(exe, deck, workdir, ranks, tag)
-        if r is None or "error" in r:
-            return r
-        if best is None or r["seconds"] < best["seconds"]:
-            best = r
-    return best
-
-
 # ---------------------------------------------------------------- compile time
 COMPILE_SNIPPET = r"""
 import sys, time
@@ -328,6 +372,16 @@ def compile_time(parallel: bool):
     }
 
 
+def _git_commit():
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True
+        )
+        return out.stdout.strip() or None
+    except OSError:
+        return None
+
+
 # ---------------------------------------------------------------- main
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -338,6 +392,11 @@ def main(argv=None):
     ap.add_argument("--no-external", action="store_true", help="skip LAMMPS/LIGGGHTS")
     ap.add_argument("--no-scaling", action="store_true")
     ap.add_argument("--no-compile", action="store_true")
+    ap.add_argument(
+        "--baseline",
+        default=None,
+        help="another source tree holding runout/ (e.g. an older commit) to time alike",
+    )
     ap.add_argument("--output", default=str(ROOT / "benchmarks" / "results" / "dem_chute.json"))
     args = ap.parse_args(argv)
     if args.quick:
@@ -363,7 +422,15 @@ def main(argv=None):
             "numba": numba.__version__,
             "threading_layer_default": numba.config.THREADING_LAYER,
         },
+        "protocol": (
+            "every run from the initial state (new simulation, 10 untimed steps, then the "
+            "timed steps; LAMMPS: run 10, run steps); ours, baseline and external runs "
+            "interleaved, best of the repeats of each"
+        ),
+        "commit": _git_commit(),
     }
+    if args.baseline:
+        results["baseline_tree"] = str(args.baseline)
     pos, frozen, box = chute_positions(args.n)
     print(
         f"chute: {args.n} spheres ({int(frozen.sum())} frozen), box {box[0]:.2f} x "
@@ -385,41 +452,60 @@ def main(argv=None):
     work = Path(tempfile.mkdtemp(prefix="dem_chute_"))
     write_data(work / "data.chute", pos, frozen, box)
     rows = []
+    if args.baseline:  # warm the baseline's Numba cache (not timed)
+        time_baseline(args.baseline, 2400, 2, 1, "linear")
     for law, exe, deck in (
         ("linear", lmp, lammps_deck(args.steps)),
         ("hertz", lig, liggghts_deck(args.steps)),
     ):
         for threads in (1, 2):
-            ours = time_ours(pos, frozen, box, args.steps, threads, law, args.repeats)
-            ext = None
-            if exe and not args.no_external:
-                ext = best_external(exe, deck, work, threads, law, args.repeats)
+            runs_o, runs_b, runs_e = [], [], []
+            for _ in range(args.repeats):  # interleaved
+                runs_o.append(time_ours(pos, frozen, box, args.steps, threads, law))
+                if args.baseline:
+                    runs_b.append(time_baseline(args.baseline, args.n, args.steps, threads, law))
+                if exe and not args.no_external:
+                    runs_e.append(run_external(exe, deck, work, threads, law))
+            ours, base, ext = _best(runs_o), _best(runs_b), _best(runs_e)
             ratio = None
             if ext and "error" not in ext:
                 ratio = ours["particle_steps_per_s"] / ext["particle_steps_per_s"]
-            results[f"{law}_{threads}"] = {
+            entry = {
                 "ours": ours,
                 "external": ext,
                 "ratio": ratio,
                 "external_code": Path(exe).name if exe else None,
             }
-            rows.append((law, threads, ours, ext, ratio))
+            if args.baseline:
+                entry["baseline"] = base
+                if base and "error" not in base and ext and "error" not in ext:
+                    entry["baseline_ratio"] = (
+                        base["particle_steps_per_s"] / ext["particle_steps_per_s"]
+                    )
+            results[f"{law}_{threads}"] = entry
+            rows.append((law, threads, ours, ext, ratio, base))
             ext_s = (
                 f"{ext['particle_steps_per_s'] / 1e6:8.3f}"
                 if ext and "error" not in ext
                 else "   n/a  "
             )
+            base_s = ""
+            if base and "error" not in base:
+                base_s = f"  (baseline {base['particle_steps_per_s'] / 1e6:.3f} M/s)"
             print(
                 f"{law:7s} {threads} thr/rank: ours {ours['particle_steps_per_s'] / 1e6:7.3f}"
                 f" M/s  {'LAMMPS' if law == 'linear' else 'LIGGGHTS'} {ext_s} M/s  ratio "
                 f"{ratio if ratio is None else round(ratio, 3)}  (contacts/particle "
-                f"{ours['contacts_per_particle']:.2f}, rebuilds {ours['rebuilds']})"
+                f"{ours['contacts_per_particle']:.2f}, rebuilds {ours['rebuilds']}){base_s}"
             )
             if ext and "error" in ext:
                 print("   external run failed:", ext["error"][-400:])
+            if base and "error" in base:
+                print("   baseline run failed:", base["error"][-400:])
 
     if not args.no_scaling:
         scaling = []
+        steps = 50 if args.quick else 200
         for n in [1000, 10000, 30000] if args.quick else [1000, 3000, 10000, 30000, 100000]:
             # ~10 layers deep: the area grows with N
             per_layer = n / 10
@@ -427,26 +513,40 @@ def main(argv=None):
             rows_ = max(4, round(per_layer / lx))
             rows_ += rows_ % 2
             p, f, b = chute_positions(n, lx=lx, rows=rows_)
-            steps = max(200, int(2e7 / n)) if not args.quick else 100
-            steps = min(steps, 2000)
             entry = {"n": n, "steps": steps}
-            for threads in (1, 2):
-                r = time_ours(p, f, b, steps, threads, "linear", max(1, args.repeats - 1))
-                entry[f"us_per_particle_step_{threads}"] = 1e6 / r["particle_steps_per_s"]
+            configs = (("1", 1, None), ("2", 2, None), ("1_unsorted", 1, False))
+            runs = {key: [] for key, _, _ in configs}
+            for _ in range(args.repeats):  # interleaved
+                for key, threads, srt in configs:
+                    runs[key].append(time_ours(p, f, b, steps, threads, "linear", srt))
+            for key, _, _ in configs:
+                best = _best(runs[key])
+                entry[f"us_per_particle_step_{key}"] = 1e6 / best["particle_steps_per_s"]
+                entry[f"sorted_{key}"] = best["spatially_sorted"]
             scaling.append(entry)
             print(
                 f"N = {n:7d}: {entry['us_per_particle_step_1']:.3f} µs/particle-step (1 thr)"
-                f", {entry['us_per_particle_step_2']:.3f} (2 thr)"
+                f", {entry['us_per_particle_step_2']:.3f} (2 thr), "
+                f"{entry['us_per_particle_step_1_unsorted']:.3f} (1 thr, no spatial sort)"
             )
         results["scaling"] = scaling
 
-    print("\n| scene | threads/ranks | ours (M particle-steps/s) | reference | ratio |")
-    print("|---|---|---|---|---|")
-    for law, threads, ours, ext, ratio in rows:
-        ref = f"{ext['particle_steps_per_s'] / 1e6:.3f}" if ext and "error" not in ext else "n/a"
+    print(
+        "\n| scene | threads/ranks | baseline | ratio | ours (M particle-steps/s) | "
+        "reference | ratio |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for law, threads, ours, ext, ratio, base in rows:
+        ok = ext and "error" not in ext
+        ref = f"{ext['particle_steps_per_s'] / 1e6:.3f}" if ok else "n/a"
+        b_s, br_s = "n/a", "n/a"
+        if base and "error" not in base:
+            b_s = f"{base['particle_steps_per_s'] / 1e6:.3f}"
+            if ok:
+                br_s = f"{base['particle_steps_per_s'] / ext['particle_steps_per_s']:.2f}"
         print(
-            f"| {law} | {threads} | {ours['particle_steps_per_s'] / 1e6:.3f} | {ref} | "
-            f"{'n/a' if ratio is None else f'{ratio:.2f}'} |"
+            f"| {law} | {threads} | {b_s} | {br_s} | {ours['particle_steps_per_s'] / 1e6:.3f} "
+            f"| {ref} | {'n/a' if ratio is None else f'{ratio:.2f}'} |"
         )
     Path(args.output).parent.mkdir(parents=True, exist_ok=True)
     Path(args.output).write_text(json.dumps(results, indent=2, default=float))

@@ -80,6 +80,7 @@ E_AC, E_AM, E_AL, E_AF = 14, 15, 16, 17
 E_FIELDS = 20
 CHUNK = 256  # particles per parallel task (amortises the call of the row kernel)
 NBUF = 6  # force buffer columns: force, torque
+SCHUNK = 256  # particles per fused pair-and-update chunk of the serial path
 # per-chunk sums of the pair kernel: elastic normal, tangential energy, dashpot and
 # friction work, overlaps above the limit
 NRP = 5
@@ -1063,7 +1064,7 @@ def advance(
         for a in range(3):
             if periodic[a]:
                 shtab[c, a] = -k[a] * length[a]
-    nch = (n + CHUNK - 1) // CHUNK if par else 1
+    nch = (n + CHUNK - 1) // CHUNK if par else (n + SCHUNK - 1) // SCHUNK
     redp = np.zeros((nch, NRP))
     redu = np.zeros((nch, NRU))
     wred = np.zeros((nch, nw, 3))
@@ -1178,67 +1179,74 @@ def advance(
                 wred,
             )
         elif n > 0:
-            _pair_rows(
-                np.int64(0),
-                np.int64(n),
-                x,
-                v,
-                w,
-                rad,
-                im,
-                ia,
-                mat,
-                ptr,
-                nbr,
-                psh,
-                shtab,
-                ht,
-                hr,
-                pbuf[0],
-                pst,
-                pp,
-                dt,
-                olim,
-                rolling,
-                redp[0],
-            )
-            _update_rows(
-                np.int64(0),
-                np.int64(n),
-                x,
-                v,
-                w,
-                rad,
-                mass,
-                inertia,
-                vol,
-                fixed,
-                mat,
-                image,
-                xb,
-                ufl,
-                pbuf,
-                wtype,
-                wip,
-                wfp,
-                wdata,
-                woff,
-                wlen,
-                wslot,
-                wnslot,
-                wpp,
-                wht,
-                whr,
-                whn,
-                scratch,
-                fpar,
-                ipar,
-                wcount,
-                wfn,
-                bad,
-                redu[0],
-                wred[0],
-            )
+            # serial: rows of the half list and particle updates fused chunk by chunk —
+            # particle i's force is complete once rows <= i are done (later rows only hold
+            # pairs of higher particles), and it is not read again in this step, so it is
+            # integrated while its data are still in the cache
+            for ch in range(nch):
+                c0 = np.int64(ch) * SCHUNK
+                c1 = min(np.int64(n), c0 + SCHUNK)
+                _pair_rows(
+                    c0,
+                    c1,
+                    x,
+                    v,
+                    w,
+                    rad,
+                    im,
+                    ia,
+                    mat,
+                    ptr,
+                    nbr,
+                    psh,
+                    shtab,
+                    ht,
+                    hr,
+                    pbuf[0],
+                    pst,
+                    pp,
+                    dt,
+                    olim,
+                    rolling,
+                    redp[ch],
+                )
+                _update_rows(
+                    c0,
+                    c1,
+                    x,
+                    v,
+                    w,
+                    rad,
+                    mass,
+                    inertia,
+                    vol,
+                    fixed,
+                    mat,
+                    image,
+                    xb,
+                    ufl,
+                    pbuf,
+                    wtype,
+                    wip,
+                    wfp,
+                    wdata,
+                    woff,
+                    wlen,
+                    wslot,
+                    wnslot,
+                    wpp,
+                    wht,
+                    whr,
+                    whn,
+                    scratch,
+                    fpar,
+                    ipar,
+                    wcount,
+                    wfn,
+                    bad,
+                    redu[ch],
+                    wred[ch],
+                )
         # the chunks' sums, in chunk order (deterministic)
         e_n = 0.0
         e_t = 0.0
