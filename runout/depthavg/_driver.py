@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import get_num_threads, njit, prange
+from numba import njit, prange
 
 from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN
 from runout.depthavg._stage import (
@@ -48,7 +48,8 @@ ACC_KINETIC = 6
 ACC_LAMBDA = 7
 ACC_MAX_SPEED = 8
 ACC_STILL_STEPS = 9
-ACC_SIZE = 10
+ACC_PEAK_KINETIC = 10
+ACC_SIZE = 11
 
 
 # -- geometry --------------------------------------------------------------------------
@@ -185,7 +186,7 @@ def _heun_average_kernel(V, V2, PX2, PY2, st, lo, hi, cth, thr):
 heun_average, heun_average_serial = parallel_and_serial(_heun_average_kernel)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def bed_speed(V, PX, PY, gx, gy):
     """Speed along the bed from the map-projected momentum."""
     if V <= 0.0:
@@ -290,7 +291,7 @@ _measure, _measure_serial = parallel_and_serial(_measure_kernel)
 def _record_peaks_kernel(
     V, PX, PY, cth, gx, gy, st, lo, hi, t, rho, arrival, hmax, smax, pmax, tarr
 ):
-    """Maximum thickness, speed, pressure ρv² and first-arrival time on the active cells."""
+    """Peak thickness; peak speed, pressure ρv² and first arrival where ``h >= arrival``."""
     NY = V.shape[0]
     for j in prange(NY):
         for i in range(lo[j], hi[j]):
@@ -302,10 +303,12 @@ def _record_peaks_kernel(
             w = bed_speed(V[j, i], PX[j, i], PY[j, i], gx[j, i], gy[j, i])
             if h > hmax[j, i]:
                 hmax[j, i] = h
+            if h < arrival:  # films: no speed, pressure or arrival worth mapping
+                continue
             if w > smax[j, i]:
                 smax[j, i] = w
                 pmax[j, i] = rho * w * w
-            if h > arrival and math.isnan(tarr[j, i]):
+            if math.isnan(tarr[j, i]):
                 tarr[j, i] = t
 
 
@@ -654,7 +657,9 @@ def advance(
     """Advance the state from ``t`` towards ``t_stop``.
 
     ``settings`` (float64) = dx, dy, g, cfl, thr, theta, fixed_dt, rho, arrival,
-    rest_speed, entrainment, energy_budget, max_dt, inflow_end, zmin, order, halo.
+    rest_speed, entrainment, energy_budget, max_dt, inflow_end, zmin, order, halo,
+    stop_fraction, threads (passed in: ``numba.get_num_threads`` inside a compiled
+    function is a dynamic global and would stop the cache).
     Returns ``(t, steps, status)``; ``where`` receives ``(row, column)`` of a failure.
     The state is only committed after a step passed its checks.
     """
@@ -675,11 +680,12 @@ def advance(
     zmin = settings[14]
     order = int(settings[15])
     halo = int(settings[16])
+    stop_fraction = settings[17]
     lo, hi, ra, rb, bounds = active
     z, c2, cth, gx, gy, zfx, zfy, st = geom
     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r = rows
     cell_area = dx * dy
-    threads = get_num_threads()
+    threads = int(settings[18])
     steps = 0
     while t < t_stop and steps < max_steps:
         lam = acc[ACC_LAMBDA]
@@ -819,15 +825,19 @@ def advance(
         update_active(state[0], lo, hi, halo, ra, rb, bounds, inflow, par)
         acc[ACC_LAMBDA] = max(lam_r.max(), inflow_rate(state, c2, inflow, g, dx, dy))
         acc[ACC_KINETIC] = ke
+        acc[ACC_PEAK_KINETIC] = max(acc[ACC_PEAK_KINETIC], ke)
         top = sp_r.max()
         acc[ACC_MAX_SPEED] = top
         acc[ACC_PEAK_SPEED] = max(acc[ACC_PEAK_SPEED], top)
         # at rest: no cell moved in two consecutive steps (a fixed point: every cell
-        # held, every face locked), or everything slower than rest_speed after moving
+        # held, every face locked); everything slower than rest_speed after moving; or
+        # the kinetic energy below stop_fraction of its peak
         acc[ACC_STILL_STEPS] = acc[ACC_STILL_STEPS] + 1.0 if mov_r.sum() == 0 else 0.0
         if rest_speed >= 0.0 and t >= inflow_end:
-            if acc[ACC_STILL_STEPS] >= 2.0 or (
-                acc[ACC_PEAK_SPEED] > 2.0 * rest_speed and top < rest_speed
+            if (
+                acc[ACC_STILL_STEPS] >= 2.0
+                or (acc[ACC_PEAK_SPEED] > 2.0 * rest_speed and top < rest_speed)
+                or (stop_fraction > 0.0 and ke < stop_fraction * acc[ACC_PEAK_KINETIC])
             ):
                 return t, steps, AT_REST
     return t, steps, REACHED if t >= t_stop else BUDGET

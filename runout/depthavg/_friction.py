@@ -63,7 +63,7 @@ def _stage(target, c, V, h, L, cth, tau0, weight, kind, params):
     return q
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def apply_friction(V, Px0, Py0, Px, Py, cth, gx, gy, dt, kind, params):
     """Momentum after basal resistance over ``dt``.
 

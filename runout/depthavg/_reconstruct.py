@@ -51,7 +51,7 @@ FROUDE_FAST = 0.75
 """Above this Froude number a cell is reconstructed bed-parallel only."""
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def minmod3(a, b, theta):
     """Generalised minmod limiter of the one-sided differences ``a`` and ``b``."""
     if a * b <= 0.0:
@@ -62,7 +62,7 @@ def minmod3(a, b, theta):
     return max(theta * a, c, theta * b)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def cell_velocity(V, P, cth, thr):
     """Velocity ``P/V`` of a cell, zero for films thinner than ``thr`` (bed-normal)."""
     if V * cth < thr or V <= 0.0:
@@ -70,7 +70,7 @@ def cell_velocity(V, P, cth, thr):
     return P / V
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _limited(q, qm, qp, theta):
     return minmod3(q - qm, qp - q, theta)
 

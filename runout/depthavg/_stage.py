@@ -26,12 +26,16 @@ from runout.depthavg._riemann import hll_flux, wall_flux
 from runout.depthavg._twin import parallel_and_serial
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _face(V, Pn, Pt, z, c2, cth, st, zf, j0, i0, j1, i1, dj, di, order, g, thr, theta):
     """Fluxes of the face between cells ``(j0, i0)`` (left) and ``(j1, i1)`` (right)."""
     s0 = st[j0, i0]
     s1 = st[j1, i1]
     if s0 != CORE and s1 != CORE:
+        return 0.0, 0.0, 0.0, 0.0
+    # two films (or dry cells) exchange nothing: otherwise round-off films diffuse a
+    # cell per step across the map, far ahead of any front, and keep it active
+    if V[j0, i0] * cth[j0, i0] < thr and V[j1, i1] * cth[j1, i1] < thr:
         return 0.0, 0.0, 0.0, 0.0
     if s1 == CLOSED:
         W, ze, un, _ = reconstruct(
@@ -131,7 +135,7 @@ def _face_fluxes(
             YT[j, i] = t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _row_union(lo, hi, j0, j1):
     if lo[j0] >= hi[j0]:
         return lo[j1], hi[j1]
@@ -221,7 +225,7 @@ def _momentum_update(
             held[j, i] = 1 if at_rest else 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _open(held, a, j, i):
     """Whether the face to neighbour ``(j, i)`` carries mass (not both sides held)."""
     return not (a == 1 and held[j, i] == 1)
@@ -255,6 +259,10 @@ def _outflow_factors(V, st, lo, hi, dt, dx, dy, XM, YM, held, fac):
 def _mass_update(V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow):
     """Pass 4: new volumes; films below the threshold keep their mass but no momentum.
 
+    Where the outflow limiter cut a face of the cell (``fac < 1`` on its donor side),
+    the momentum of pass 2 was built for the uncut fluxes; it is rescaled to the
+    volume that actually arrived, keeping the velocity of pass 2, so that a cell next
+    to a draining one does not receive momentum without the mass that carries it.
     ``outflow[j]`` receives the volume (m³) that left row ``j`` through open boundaries.
     """
     NY = V.shape[0]
@@ -265,27 +273,41 @@ def _mass_update(V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1
                 continue
             a = held[j, i]
             net = 0.0
+            full = 0.0
+            cut = False
             f = XM[j, i]
+            full -= f / dx
             if f != 0.0 and _open(held, a, j, i + 1):
-                f *= fac[j, i] if f > 0.0 else fac[j, i + 1]
+                k = fac[j, i] if f > 0.0 else fac[j, i + 1]
+                cut = cut or k < 1.0
+                f *= k
                 net -= f / dx
                 if st[j, i + 1] == OPEN:
                     leaving += f * dt * dy
             f = XM[j, i - 1]
+            full += f / dx
             if f != 0.0 and _open(held, a, j, i - 1):
-                f *= fac[j, i - 1] if f > 0.0 else fac[j, i]
+                k = fac[j, i - 1] if f > 0.0 else fac[j, i]
+                cut = cut or k < 1.0
+                f *= k
                 net += f / dx
                 if st[j, i - 1] == OPEN:
                     leaving -= f * dt * dy
             f = YM[j, i]
+            full -= f / dy
             if f != 0.0 and _open(held, a, j + 1, i):
-                f *= fac[j, i] if f > 0.0 else fac[j + 1, i]
+                k = fac[j, i] if f > 0.0 else fac[j + 1, i]
+                cut = cut or k < 1.0
+                f *= k
                 net -= f / dy
                 if st[j + 1, i] == OPEN:
                     leaving += f * dt * dx
             f = YM[j - 1, i]
+            full += f / dy
             if f != 0.0 and _open(held, a, j - 1, i):
-                f *= fac[j - 1, i] if f > 0.0 else fac[j, i]
+                k = fac[j - 1, i] if f > 0.0 else fac[j, i]
+                cut = cut or k < 1.0
+                f *= k
                 net += f / dy
                 if st[j - 1, i] == OPEN:
                     leaving -= f * dt * dx
@@ -296,6 +318,13 @@ def _mass_update(V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1
             if v * cth[j, i] < thr:
                 PX1[j, i] = 0.0
                 PY1[j, i] = 0.0
+            elif cut:
+                tentative = V[j, i] + dt * full
+                scale = v / tentative if tentative > v else 1.0
+                if tentative <= 0.0:
+                    scale = 0.0
+                PX1[j, i] *= scale
+                PY1[j, i] *= scale
         outflow[j] = leaving
 
 

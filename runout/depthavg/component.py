@@ -88,7 +88,9 @@ class DepthAveragedFlow(Component):
         Bed-normal thickness (m) below which a cell carries no momentum (its
         material stays in place and is counted).
     arrival_threshold : float
-        Thickness (m) whose first exceedance sets ``flow__arrival_time``.
+        Thickness (m) whose first exceedance sets ``flow__arrival_time``; peak speed
+        and pressure are recorded only where the thickness reaches it (films below
+        it are not mapped as hazard).
     entrainment_coefficient : float
         E_s (1/m) of McDougall & Hungr (2005), ``dh/dt = E_s h |w|``; 0 = off.
     fixed_dt : float, optional
@@ -97,6 +99,11 @@ class DepthAveragedFlow(Component):
     rest_speed : float
         Speed (m/s) under which :meth:`run_until` considers the material at rest
         once it has moved faster than twice that speed.
+    stop_energy_fraction : float
+        :meth:`run_until` also ends when the kinetic energy has dropped below this
+        fraction of its peak (0.01, as AvaFrame's default; 0 disables it). Films on
+        slopes steeper than the friction angle never stop exactly under Voellmy or
+        rate-dependent laws; they drain ever more slowly.
     limiter_theta : float
         θ of the generalised minmod limiter for ``order=2``, in [1, 2].
     max_dt : float
@@ -132,8 +139,12 @@ class DepthAveragedFlow(Component):
         ),
         "flow__speed": _field_doc("m/s", "Depth-averaged speed along the bed"),
         "flow__thickness_max": _field_doc("m", "Peak flow thickness"),
-        "flow__speed_max": _field_doc("m/s", "Peak speed along the bed"),
-        "flow__pressure_max": _field_doc("Pa", "Peak dynamic pressure rho v^2"),
+        "flow__speed_max": _field_doc(
+            "m/s", "Peak speed along the bed where the thickness reached the arrival threshold"
+        ),
+        "flow__pressure_max": _field_doc(
+            "Pa", "Peak dynamic pressure rho v^2 where the thickness reached the arrival threshold"
+        ),
         "flow__arrival_time": _field_doc("s", "First time the thickness exceeds the threshold"),
         "deposit__thickness": _field_doc("m", "Thickness of the material left at the end"),
         "erodible__thickness": _field_doc(
@@ -153,6 +164,7 @@ class DepthAveragedFlow(Component):
         entrainment_coefficient: float = 0.0,
         fixed_dt: float | None = None,
         rest_speed: float = 1e-3,
+        stop_energy_fraction: float = 0.01,
         limiter_theta: float = 1.5,
         max_dt: float = math.inf,
         threads: int | None = None,
@@ -206,6 +218,11 @@ class DepthAveragedFlow(Component):
         self.entrainment_coefficient = float(entrainment_coefficient)
         self.fixed_dt = None if fixed_dt is None else float(fixed_dt)
         self.rest_speed = float(rest_speed)
+        if not (0.0 <= stop_energy_fraction < 1.0):
+            raise ValueError(
+                f"stop_energy_fraction must be in [0, 1), got {stop_energy_fraction!r}"
+            )
+        self.stop_energy_fraction = float(stop_energy_fraction)
         self.limiter_theta = float(limiter_theta)
         self.max_dt = float(max_dt)
         self.threads = threads
@@ -408,6 +425,8 @@ class DepthAveragedFlow(Component):
             ux = np.where(V > 0.0, PX / np.where(V > 0.0, V, 1.0), 0.0)
             uy = np.where(V > 0.0, PY / np.where(V > 0.0, V, 1.0), 0.0)
         speed = np.sqrt(ux**2 + uy**2 + (geo.gx * ux + geo.gy * uy) ** 2)
+        core = lay.status == CORE  # ghost copies at boundary nodes are internal
+        V, ux, uy, speed = (np.where(core, a, 0.0) for a in (V, ux, uy, speed))
         at = grid.at_node
         at["flow__thickness"][:] = lay.to_nodes(V * geo.cth)
         at["flow__velocity_x"][:] = lay.to_nodes(ux)
@@ -624,11 +643,14 @@ class DepthAveragedFlow(Component):
                 self._zmin,
                 float(self.order),
                 float(self.order),
+                self.stop_energy_fraction,
+                0.0,  # threads, set below
             ]
         )
         previous = numba.get_num_threads()
         if self.threads is not None:
             numba.set_num_threads(min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
+        settings[18] = numba.get_num_threads()
         try:
             while True:
                 t, steps, status = drv.advance(

@@ -48,7 +48,11 @@ def test_open_boundary_lets_material_out_and_counts_it():
     grid.add_zeros("flow__thickness", at="node")
     grid.set_closed_boundaries_at_grid_edges(False, True, True, True)
     release(grid, (grid.x_of_node > 20) & (grid.x_of_node < 40), 1.0)
-    flow = DepthAveragedFlow(grid, Voellmy(friction_coefficient=0.1, turbulence_coefficient=500.0))
+    flow = DepthAveragedFlow(
+        grid,
+        Voellmy(friction_coefficient=0.1, turbulence_coefficient=500.0),
+        stop_energy_fraction=0.0,  # the energy leaves with the material: not a stop
+    )
     flow.run_until(60.0)
     balance = flow.mass_balance()
     # all but the slow, thinning tail (Voellmy speed ~ sqrt(h)) has left

@@ -23,7 +23,12 @@ def _block(slope, friction, speed0=0.0, order=1):
         grid.at_node["flow__thickness"] > 0, speed0 * c, 0.0
     )
     flow = DepthAveragedFlow(
-        grid, Coulomb(friction_angle=friction), order=order, wet_threshold=1e-6, rest_speed=0.0
+        grid,
+        Coulomb(friction_angle=friction),
+        order=order,
+        wet_threshold=1e-6,
+        rest_speed=0.0,
+        stop_energy_fraction=0.0,  # only the exact stop (every cell held) ends a run
     )
     return grid, flow, c
 

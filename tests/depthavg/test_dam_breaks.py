@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -99,3 +100,41 @@ def test_mangeney_inclined_dam_break(order, l1_tol, front_tol):
     # the undisturbed reservoir slides as a block at m t
     block = (xi > -8.0) & (xi < -4.0)
     np.testing.assert_allclose(speed[block], u_exact[block], rtol=0.01)
+
+
+def _smooth_wave(n: int, order: int, t_end: float = 1.0) -> np.ndarray:
+    """A periodic channel of length 10 m, h = 1 + 0.2 sin(2πx/L) at rest, at ``t_end``.
+
+    The initial cell values are the exact cell averages; the wave steepens but stays
+    smooth (it would break at t ≈ 5 s).
+    """
+    length, amplitude = 10.0, 0.2
+    dx = length / n
+    grid = RasterModelGrid((3, n + 2), xy_spacing=dx, xy_of_lower_left=(-0.5 * dx, 0.0))
+    grid.add_zeros("topographic__elevation", at="node")
+    h = grid.add_zeros("flow__thickness", at="node")
+    grid.set_looped_boundaries(False, True)
+    grid.status_at_node[grid.nodes_at_top_edge] = grid.BC_NODE_IS_CLOSED
+    grid.status_at_node[grid.nodes_at_bottom_edge] = grid.BC_NODE_IS_CLOSED
+    k = 2.0 * math.pi / length
+    x = grid.x_of_node
+    mean_sin = (np.cos(k * (x - dx / 2)) - np.cos(k * (x + dx / 2))) / (k * dx)
+    h[grid.core_nodes] = (1.0 + amplitude * mean_sin)[grid.core_nodes]
+    DepthAveragedFlow(grid, Frictionless(), order=order, cfl=0.45).run_until(
+        t_end, stop_at_rest=False
+    )
+    return core_row(grid, "flow__thickness").copy()
+
+
+@pytest.mark.parametrize(("order", "min_order"), [(1, 0.95), (2, 1.85)])
+def test_smooth_wave_converges_at_the_design_order(order, min_order):
+    """Self-convergence on a smooth solution: the gap between successive resolutions
+    (the finer one averaged onto the coarser cells) shrinks at the scheme's order."""
+    sizes = (50, 100, 200, 400)
+    runs = [_smooth_wave(n, order) for n in sizes]
+    gaps = np.array(
+        [np.abs(c - f.reshape(-1, 2).mean(axis=1)).mean() for c, f in itertools.pairwise(runs)]
+    )
+    observed = np.log2(gaps[:-1] / gaps[1:])
+    print(f"smooth wave order {order}: gaps {gaps}, observed order {observed}")
+    assert np.all(observed > min_order)
