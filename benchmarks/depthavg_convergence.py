@@ -24,11 +24,14 @@ import json
 import math
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 from landlab import RasterModelGrid
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # runout from this tree
 
 from runout.bench import speed_accuracy_chart
 from runout.depthavg import DepthAveragedFlow

@@ -3,9 +3,10 @@
 Three measurements, each best of ``--repeat`` with compilation excluded:
 
 1. **Fully wet grid.** 1000 × 1000 cells of 1 m, a lake 1 m deep with a 0.5 m Gaussian
-   hump (so that every face carries a flux), frictionless, walls; ``--steps`` steps at
-   first and second order on 1 and 2 threads. Cell updates per second = cells × steps /
-   wall time.
+   hump (so that every face carries a flux), frictionless, walls; ``--steps`` steps of a
+   fixed dt in one ``run_until`` call, at first and second order on 1 and 2 threads;
+   again at first order with Voellmy friction (μ = 0.2, ξ = 500 m/s², on a flat bed).
+   Cell updates per second = cells × steps / wall time.
 2. **Active-set scaling.** The same release (a 2 m cylinder of radius 10 m, Voellmy
    μ = 0.2, ξ = 500 m/s²) on a 20° plane, run for 20 s on a 500 × 500 and a 2000 × 2000
    raster (cells of 1 m, the release 100 m from the upper edge on both). The ratio of the
@@ -34,6 +35,8 @@ from pathlib import Path
 import numpy as np
 from landlab import RasterModelGrid
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # runout from this tree
+
 from runout.depthavg import DepthAveragedFlow
 from runout.rheology import Frictionless, Voellmy
 
@@ -50,23 +53,25 @@ def _wet_grid(n: int) -> RasterModelGrid:
     return grid
 
 
-def fully_wet(n: int, steps: int, order: int, threads: int, repeat: int) -> dict:
+def fully_wet(n: int, steps: int, order: int, threads: int, repeat: int, rheology=None) -> dict:
     """Cell updates per second on an ``n`` × ``n`` wet grid."""
+    rheology = Frictionless() if rheology is None else rheology
     warm = _wet_grid(16)
-    DepthAveragedFlow(warm, Frictionless(), order=order, threads=threads).run_until(0.5)
+    DepthAveragedFlow(warm, rheology, order=order, threads=threads).run_until(0.5)
+
+    dt = 0.4 / (2.0 * np.sqrt(9.81 * 1.5))  # below the CFL limit at the hump's crest
 
     def once():
         grid = _wet_grid(n)
-        flow = DepthAveragedFlow(grid, Frictionless(), order=order, threads=threads)
-        dt = 0.4 / (2.0 * np.sqrt(9.81 * 1.5))  # below the CFL limit of the hump's crest
+        flow = DepthAveragedFlow(grid, rheology, order=order, threads=threads, fixed_dt=dt)
         start = time.perf_counter()
-        for _ in range(steps):
-            flow.run_one_step(dt)
+        flow.run_until(steps * dt, stop_at_rest=False)  # one call: steps without Python
         return time.perf_counter() - start, flow.steps
 
     wall, taken = min(once() for _ in range(repeat))
     return {
         "case": "fully_wet",
+        "rheology": type(rheology).__name__,
         "n": n,
         "order": order,
         "threads": threads,
@@ -168,6 +173,12 @@ def main() -> None:
             rows.append(r)
             print(f"fully wet {args.n}^2 order {order} threads {threads}: "
                   f"{r['updates_per_s'] / 1e6:.1f} M cell updates/s", flush=True)  # fmt: skip
+    voellmy = Voellmy(friction_coefficient=0.2, turbulence_coefficient=500.0)
+    for threads in (1, 2):
+        r = fully_wet(args.n, args.steps, 1, threads, args.repeat, voellmy)
+        rows.append(r)
+        print(f"fully wet {args.n}^2 Voellmy order 1 threads {threads}: "
+              f"{r['updates_per_s'] / 1e6:.1f} M cell updates/s", flush=True)  # fmt: skip
     small = active_set(args.small, args.repeat)
     large = active_set(args.large, args.repeat)
     rows += [small, large]

@@ -335,7 +335,9 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, parallel=True):
     """Active columns: cells holding material, widened by ``halo`` in x and y.
 
     Only the previous active columns can hold material, except inflow nodes, which
-    are added explicitly. ``bounds`` = (first row, last row + 1, jmin, jmax, imin, imax).
+    are added explicitly. ``bounds`` = (first row, last row + 1, jmin, jmax, imin, imax,
+    active cell count, then the window touched since the fields were last written:
+    row from, row to, column from, column to).
     """
     if parallel:
         _row_extents(V, lo, hi, ra, rb)
@@ -372,6 +374,11 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, parallel=True):
                 first = j
             last = j + 1
             count += hi[j] - lo[j]
+            bounds[9] = min(bounds[9], lo[j])
+            bounds[10] = max(bounds[10], hi[j])
+    if first >= 0:
+        bounds[7] = min(bounds[7], first)
+        bounds[8] = max(bounds[8], last)
     bounds[0] = max(first, 0)
     bounds[1] = max(last, 0)
     bounds[6] = count
@@ -658,8 +665,8 @@ def advance(
 
     ``settings`` (float64) = dx, dy, g, cfl, thr, theta, fixed_dt, rho, arrival,
     rest_speed, entrainment, energy_budget, max_dt, inflow_end, zmin, order, halo,
-    stop_fraction, threads (passed in: ``numba.get_num_threads`` inside a compiled
-    function is a dynamic global and would stop the cache).
+    stop_fraction. (No ``numba.get_num_threads`` in here: a compiled call of it is a
+    dynamic global and would keep this function out of the cache.)
     Returns ``(t, steps, status)``; ``where`` receives ``(row, column)`` of a failure.
     The state is only committed after a step passed its checks.
     """
@@ -685,7 +692,6 @@ def advance(
     z, c2, cth, gx, gy, zfx, zfy, st = geom
     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r = rows
     cell_area = dx * dy
-    threads = int(settings[18])
     steps = 0
     while t < t_stop and steps < max_steps:
         lam = acc[ACC_LAMBDA]
@@ -698,7 +704,9 @@ def advance(
         dt = min(dt, max_dt, t_stop - t)
         if t_stop - (t + dt) < 1e-12 * max(1.0, t_stop):
             dt = t_stop - t
-        par = threads > 1 and bounds[6] >= PARALLEL_MIN_CELLS
+        # the parallel kernels, even on one thread, once the active set is large: their
+        # loops compile to faster code than the serial twins (measured 1.2-2.3x)
+        par = bounds[6] >= PARALLEL_MIN_CELLS
         copy_active(state, stage1, lo, hi, 2, par)
         out = _stage(
             state,

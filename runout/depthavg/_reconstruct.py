@@ -76,57 +76,65 @@ def _limited(q, qm, qp, theta):
 
 
 @njit(cache=True)
-def bed_at_face(z, st, j, i, dj, di, side, order):
-    """Bed of cell ``(j, i)`` at its face ``side·(dj, di)``: linear, minmod-limited.
+def bed_at_face(zc, sc, zm, sm, zp, sp, side):
+    """Bed of a cell at its face on ``side`` (±1): linear, minmod-limited.
 
-    The bed is static, so it is reconstructed linearly at both orders: on a plane
-    both cells then meet at the same face bed and the hydrostatic form feels the
-    full slope however thin the layer (no Delestre et al. 2012 defect in wet areas).
+    ``zc, sc`` are the cell's bed and status, ``zm, sm`` and ``zp, sp`` those of its
+    neighbours behind and ahead along the face direction. The bed is static, so it is
+    reconstructed linearly at both orders: on a plane both cells then meet at the same
+    face bed and the hydrostatic form feels the full slope however thin the layer (no
+    Delestre et al. 2012 defect in wet areas).
     """
-    zc = z[j, i]
-    if st[j, i] == OPEN:
+    if sc == OPEN:
         return zc
-    zm = zc if st[j - dj, i - di] == CLOSED else z[j - dj, i - di]
-    zp = zc if st[j + dj, i + di] == CLOSED else z[j + dj, i + di]
+    if sm == CLOSED:
+        zm = zc
+    if sp == CLOSED:
+        zp = zc
     return zc + 0.5 * side * _limited(zc, zm, zp, 1.0)
 
 
 @njit(cache=True)
-def reconstruct(V, Pn, Pt, z, c2, cth, st, zf, zs, j, i, dj, di, side, order, g, thr, theta):
-    """Face values of cell ``(j, i)`` on its face in direction ``side·(dj, di)``.
+def reconstruct(
+    Vc, Pnc, Ptc, zc, c2c, cthc, sc,
+    Vm, Pnm, Ptm, zm, c2m, cthm, sm,
+    Vp, Pnp, Ptp, zp, c2p, cthp, sp,
+    zf, zs, side, order, g, thr, theta,
+):  # fmt: skip
+    """Face values of a cell on its face in direction ``side`` (±1) along an axis.
 
-    ``Pn`` and ``Pt`` are the momentum components normal and tangential to the face
-    direction; ``zf`` is the continuous bed at the face, ``zs`` the hydrostatic face
-    bed (the higher of the two cells' beds at the face).
+    The cell's volume ``V``, momenta ``Pn`` (normal to the face) and ``Pt``
+    (tangential), bed ``z``, pressure factor ``c2``, ``cosθ`` and status come with
+    suffix ``c``; those of its neighbours behind and ahead along the axis with ``m``
+    and ``p``. ``zf`` is the continuous bed at the face, ``zs`` the hydrostatic face
+    bed (the higher of the two cells' beds at the face). All arguments are scalars,
+    so that the compiler inlines the function into the face loops without reference
+    counting of arrays.
 
     Returns
     -------
     W_f, z_eff, u_n, u_t : float
     """
-    Wc = c2[j, i] * V[j, i]
+    Wc = c2c * Vc
     if Wc <= 0.0:
         return 0.0, zf, 0.0, 0.0
-    un = cell_velocity(V[j, i], Pn[j, i], cth[j, i], thr)
-    ut = cell_velocity(V[j, i], Pt[j, i], cth[j, i], thr)
-    zc = z[j, i]
+    un = cell_velocity(Vc, Pnc, cthc, thr)
+    ut = cell_velocity(Vc, Ptc, cthc, thr)
     eta = zc + Wc
     # neighbours along the face direction (mirrored at walls; a dry neighbour above the
     # surface counts as level with it)
-    jm, im, jp, ip = j - dj, i - di, j + dj, i + di
-    if st[j, i] == OPEN:
+    if sc == OPEN:
         zm, zp, Wm, Wp, etam, etap = zc, zc, Wc, Wc, eta, eta
     else:
-        if st[jm, im] == CLOSED:
+        if sm == CLOSED:
             zm, Wm, etam = zc, Wc, eta
         else:
-            zm = z[jm, im]
-            Wm = c2[jm, im] * V[jm, im]
+            Wm = c2m * Vm
             etam = zm + Wm if Wm > 0.0 else min(zm, eta)
-        if st[jp, ip] == CLOSED:
+        if sp == CLOSED:
             zp, Wp, etap = zc, Wc, eta
         else:
-            zp = z[jp, ip]
-            Wp = c2[jp, ip] * V[jp, ip]
+            Wp = c2p * Vp
             etap = zp + Wp if Wp > 0.0 else min(zp, eta)
     # weight of the hydrostatic form: 1 for a level surface of slow material, 0 for a
     # surface parallel to the bed or for a fast flow
@@ -136,27 +144,27 @@ def reconstruct(V, Pn, Pt, z, c2, cth, st, zf, zs, j, i, dj, di, side, order, g,
         beta = (PARALLEL_RATIO - ratio) / (PARALLEL_RATIO - LEVEL_RATIO)
         beta = min(1.0, max(0.0, beta))
         if beta > 0.0 and (un != 0.0 or ut != 0.0):
-            froude = math.sqrt((un * un + ut * ut) / (g * c2[j, i] * Wc))
+            froude = math.sqrt((un * un + ut * ut) / (g * c2c * Wc))
             slow = (FROUDE_FAST - froude) / (FROUDE_FAST - FROUDE_SLOW)
             beta *= min(1.0, max(0.0, slow))
     else:
         beta = 1.0
     Wd = Wc
-    if order == 2 and st[j, i] != OPEN:
-        if st[jm, im] == CLOSED:
+    if order == 2 and sc != OPEN:
+        if sm == CLOSED:
             unm, utm = -un, ut
         else:
-            unm = cell_velocity(V[jm, im], Pn[jm, im], cth[jm, im], thr)
-            utm = cell_velocity(V[jm, im], Pt[jm, im], cth[jm, im], thr)
-        if st[jp, ip] == CLOSED:
+            unm = cell_velocity(Vm, Pnm, cthm, thr)
+            utm = cell_velocity(Vm, Ptm, cthm, thr)
+        if sp == CLOSED:
             unp, utp = -un, ut
         else:
-            unp = cell_velocity(V[jp, ip], Pn[jp, ip], cth[jp, ip], thr)
-            utp = cell_velocity(V[jp, ip], Pt[jp, ip], cth[jp, ip], thr)
+            unp = cell_velocity(Vp, Pnp, cthp, thr)
+            utp = cell_velocity(Vp, Ptp, cthp, thr)
         half = 0.5 * side
         Wd = Wc + half * _limited(Wc, Wm, Wp, theta)
         eta = eta + half * _limited(eta, etam, etap, theta)
-        if V[j, i] * cth[j, i] >= thr:
+        if Vc * cthc >= thr:
             un = un + half * _limited(un, unm, unp, theta)
             ut = ut + half * _limited(ut, utm, utp, theta)
     z_hydro = min(zs, eta)

@@ -26,62 +26,98 @@ from runout.depthavg._riemann import hll_flux, wall_flux
 from runout.depthavg._twin import parallel_and_serial
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _face(V, Pn, Pt, z, c2, cth, st, zf, j0, i0, j1, i1, dj, di, order, g, thr, theta):
-    """Fluxes of the face between cells ``(j0, i0)`` (left) and ``(j1, i1)`` (right)."""
-    s0 = st[j0, i0]
-    s1 = st[j1, i1]
+    """Fluxes of the face between cells ``(j0, i0)`` (left) and ``(j1, i1)`` (right).
+
+    Loads the four cells of the stencil along the face direction and hands scalars to
+    :func:`_face_values` (inlined here so that the loops read the arrays directly).
+    """
+    ja, ia, jb, ib = j0 - dj, i0 - di, j1 + dj, i1 + di
+    return _face_values(
+        V[ja, ia], Pn[ja, ia], Pt[ja, ia], z[ja, ia], c2[ja, ia], cth[ja, ia], st[ja, ia],
+        V[j0, i0], Pn[j0, i0], Pt[j0, i0], z[j0, i0], c2[j0, i0], cth[j0, i0], st[j0, i0],
+        V[j1, i1], Pn[j1, i1], Pt[j1, i1], z[j1, i1], c2[j1, i1], cth[j1, i1], st[j1, i1],
+        V[jb, ib], Pn[jb, ib], Pt[jb, ib], z[jb, ib], c2[jb, ib], cth[jb, ib], st[jb, ib],
+        zf, order, g, thr, theta,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _face_values(
+    Va, Pna, Pta, za, c2a, ctha, sa,
+    V0, Pn0, Pt0, z0, c20, cth0, s0,
+    V1, Pn1, Pt1, z1, c21, cth1, s1,
+    Vb, Pnb, Ptb, zb, c2b, cthb, sb,
+    zf, order, g, thr, theta,
+):  # fmt: skip
+    """Fluxes of the face between cells 0 (left) and 1 (right), from scalars.
+
+    Cell ``a`` is the left cell's other neighbour, ``b`` the right cell's. Returns the
+    mass flux, the normal momentum flux seen by the left and by the right cell (with
+    their half-cell bed sources) and the tangential momentum flux.
+    """
     if s0 != CORE and s1 != CORE:
         return 0.0, 0.0, 0.0, 0.0
     # two films (or dry cells) exchange nothing: otherwise round-off films diffuse a
     # cell per step across the map, far ahead of any front, and keep it active
-    if V[j0, i0] * cth[j0, i0] < thr and V[j1, i1] * cth[j1, i1] < thr:
+    if V0 * cth0 < thr and V1 * cth1 < thr:
         return 0.0, 0.0, 0.0, 0.0
     if s1 == CLOSED:
         W, ze, un, _ = reconstruct(
-            V, Pn, Pt, z, c2, cth, st, zf, zf, j0, i0, dj, di, 1, order, g, thr, theta
-        )
-        _, p, _ = wall_flux(W, un, c2[j0, i0], g, True)
-        left = p + 0.5 * g * (W + c2[j0, i0] * V[j0, i0]) * (ze - z[j0, i0])
+            V0, Pn0, Pt0, z0, c20, cth0, s0,
+            Va, Pna, Pta, za, c2a, ctha, sa,
+            V1, Pn1, Pt1, z1, c21, cth1, s1,
+            zf, zf, 1, order, g, thr, theta,
+        )  # fmt: skip
+        _, p, _ = wall_flux(W, un, c20, g, True)
+        left = p + 0.5 * g * (W + c20 * V0) * (ze - z0)
         return 0.0, left, 0.0, 0.0
     if s0 == CLOSED:
         W, ze, un, _ = reconstruct(
-            V, Pn, Pt, z, c2, cth, st, zf, zf, j1, i1, dj, di, -1, order, g, thr, theta
-        )
-        _, p, _ = wall_flux(W, un, c2[j1, i1], g, False)
-        right = p + 0.5 * g * (W + c2[j1, i1] * V[j1, i1]) * (ze - z[j1, i1])
+            V1, Pn1, Pt1, z1, c21, cth1, s1,
+            V0, Pn0, Pt0, z0, c20, cth0, s0,
+            Vb, Pnb, Ptb, zb, c2b, cthb, sb,
+            zf, zf, -1, order, g, thr, theta,
+        )  # fmt: skip
+        _, p, _ = wall_flux(W, un, c21, g, False)
+        right = p + 0.5 * g * (W + c21 * V1) * (ze - z1)
         return 0.0, 0.0, right, 0.0
-    zs = max(
-        bed_at_face(z, st, j0, i0, dj, di, 1, order), bed_at_face(z, st, j1, i1, dj, di, -1, order)
-    )
+    zs = max(bed_at_face(z0, s0, za, sa, z1, s1, 1), bed_at_face(z1, s1, z0, s0, zb, sb, -1))
     # A shoreline: a dry cell whose bed is above the wet cell's surface. The face bed is
     # raised to that surface, so that the wet side shows no depth there and a lake at
     # rest does not leak into the dry cell (the linear bed at the face may be lower).
-    if V[j1, i1] <= 0.0 and V[j0, i0] > 0.0:
-        eta = z[j0, i0] + c2[j0, i0] * V[j0, i0]
-        if z[j1, i1] >= eta:
+    if V1 <= 0.0 and V0 > 0.0:
+        eta = z0 + c20 * V0
+        if z1 >= eta:
             zs = max(zs, eta)
-    elif V[j0, i0] <= 0.0 and V[j1, i1] > 0.0:
-        eta = z[j1, i1] + c2[j1, i1] * V[j1, i1]
-        if z[j0, i0] >= eta:
+    elif V0 <= 0.0 and V1 > 0.0:
+        eta = z1 + c21 * V1
+        if z0 >= eta:
             zs = max(zs, eta)
     WL, zL, uL, vL = reconstruct(
-        V, Pn, Pt, z, c2, cth, st, zf, zs, j0, i0, dj, di, 1, order, g, thr, theta
-    )
+        V0, Pn0, Pt0, z0, c20, cth0, s0,
+        Va, Pna, Pta, za, c2a, ctha, sa,
+        V1, Pn1, Pt1, z1, c21, cth1, s1,
+        zf, zs, 1, order, g, thr, theta,
+    )  # fmt: skip
     WR, zR, uR, vR = reconstruct(
-        V, Pn, Pt, z, c2, cth, st, zf, zs, j1, i1, dj, di, -1, order, g, thr, theta
-    )
-    m, p, t = hll_flux(WL, uL, vL, WR, uR, vR, max(c2[j0, i0], c2[j1, i1]), g)
+        V1, Pn1, Pt1, z1, c21, cth1, s1,
+        V0, Pn0, Pt0, z0, c20, cth0, s0,
+        Vb, Pnb, Ptb, zb, c2b, cthb, sb,
+        zf, zs, -1, order, g, thr, theta,
+    )  # fmt: skip
+    m, p, t = hll_flux(WL, uL, vL, WR, uR, vR, max(c20, c21), g)
     # an open boundary lets material out but never in: where the Riemann solution
     # would draw mass from the ghost, the face acts as a wall
     if s1 == OPEN and m < 0.0:
         m, t = 0.0, 0.0
-        _, p, _ = wall_flux(WL, uL, c2[j0, i0], g, True)
+        _, p, _ = wall_flux(WL, uL, c20, g, True)
     elif s0 == OPEN and m > 0.0:
         m, t = 0.0, 0.0
-        _, p, _ = wall_flux(WR, uR, c2[j1, i1], g, False)
-    left = p + 0.5 * g * (WL + c2[j0, i0] * V[j0, i0]) * (zL - z[j0, i0])
-    right = p + 0.5 * g * (WR + c2[j1, i1] * V[j1, i1]) * (zR - z[j1, i1])
+        _, p, _ = wall_flux(WR, uR, c21, g, False)
+    left = p + 0.5 * g * (WL + c20 * V0) * (zL - z0)
+    right = p + 0.5 * g * (WR + c21 * V1) * (zR - z1)
     return m, left, right, t
 
 

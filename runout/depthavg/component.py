@@ -254,7 +254,7 @@ class DepthAveragedFlow(Component):
             np.zeros(NY, dtype=np.int64),
             np.full(NY, -1, dtype=np.int64),
         )
-        bounds = np.array([0, NY, PAD, NY - PAD, PAD, NX - PAD, 0], dtype=np.int64)
+        bounds = np.array([0, NY, PAD, NY - PAD, PAD, NX - PAD, 0, 0, NY, 0, NX], dtype=np.int64)
         self._active = (
             np.zeros(NY, dtype=np.int64),
             np.zeros(NY, dtype=np.int64),
@@ -360,6 +360,7 @@ class DepthAveragedFlow(Component):
         lo[:] = PAD
         hi[:] = lay.shape[1] - PAD
         drv.update_active(V, lo, hi, self.order, ra, rb, bounds, self._inflow_arrays()[:2])
+        bounds[7:11] = (0, V.shape[0], 0, V.shape[1])  # the next write covers the map
         rows = self._rows
         drv.measure(
             self._state,
@@ -416,32 +417,51 @@ class DepthAveragedFlow(Component):
         return 2.0 * float((ke + pe).sum()) * cell + 1e-12
 
     def _write_fields(self) -> None:
-        """Write thickness, velocities, speed and peak fields to the grid."""
+        """Write thickness, velocities, speed and peak fields to the grid.
+
+        Only the window of cells the active set has touched since the last write is
+        copied, so that writing costs what the flow covers, not what the map covers.
+        """
         grid = self._grid
         lay = self._layout
+        bounds = self._active[4]
+        NY, NX = lay.status.shape
+        j0, j1 = max(int(bounds[7]), PAD), min(int(bounds[8]), NY - PAD)
+        i0, i1 = max(int(bounds[9]), PAD), min(int(bounds[10]), NX - PAD)
+        bounds[7], bounds[8], bounds[9], bounds[10] = NY, 0, NX, 0
+        if j1 <= j0 or i1 <= i0:
+            return
+        win = (slice(j0, j1), slice(i0, i1))
+        nodes = (slice(j0 - PAD, j1 - PAD), slice(i0 - PAD, i1 - PAD))
         geo = self._geometry
-        V, PX, PY = self._state
+        V, PX, PY = (a[win] for a in self._state)
+        gx, gy = geo.gx[win], geo.gy[win]
         with np.errstate(divide="ignore", invalid="ignore"):
             ux = np.where(V > 0.0, PX / np.where(V > 0.0, V, 1.0), 0.0)
             uy = np.where(V > 0.0, PY / np.where(V > 0.0, V, 1.0), 0.0)
-        speed = np.sqrt(ux**2 + uy**2 + (geo.gx * ux + geo.gy * uy) ** 2)
-        core = lay.status == CORE  # ghost copies at boundary nodes are internal
+        speed = np.sqrt(ux**2 + uy**2 + (gx * ux + gy * uy) ** 2)
+        core = lay.status[win] == CORE  # ghost copies at boundary nodes are internal
         V, ux, uy, speed = (np.where(core, a, 0.0) for a in (V, ux, uy, speed))
+        shape = (lay.nrows, lay.ncols)
         at = grid.at_node
-        at["flow__thickness"][:] = lay.to_nodes(V * geo.cth)
-        at["flow__velocity_x"][:] = lay.to_nodes(ux)
-        at["flow__velocity_y"][:] = lay.to_nodes(uy)
-        at["flow__speed"][:] = lay.to_nodes(speed)
+
+        def put(name: str, values: np.ndarray) -> None:
+            at[name].reshape(shape)[nodes] = values
+
+        put("flow__thickness", V * geo.cth[win])
+        put("flow__velocity_x", ux)
+        put("flow__velocity_y", uy)
+        put("flow__speed", speed)
         hmax, smax, pmax, tarr = self._peaks
-        at["flow__thickness_max"][:] = lay.to_nodes(hmax)
-        at["flow__speed_max"][:] = lay.to_nodes(smax)
-        at["flow__pressure_max"][:] = lay.to_nodes(pmax)
-        at["flow__arrival_time"][:] = lay.to_nodes(tarr)
+        put("flow__thickness_max", hmax[win])
+        put("flow__speed_max", smax[win])
+        put("flow__pressure_max", pmax[win])
+        put("flow__arrival_time", tarr[win])
         if self.entrainment_coefficient > 0.0:
-            at["erodible__thickness"][:] = lay.to_nodes(self._erodible)
-            z = lay.to_nodes(geo.z)
-            closed = lay.to_nodes(lay.status.astype(float)) == CLOSED
-            at["topographic__elevation"][~closed] = z[~closed]
+            put("erodible__thickness", self._erodible[win])
+            z = at["topographic__elevation"].reshape(shape)[nodes]
+            keep = lay.status[win] == CLOSED
+            z[~keep] = geo.z[win][~keep]
         self._written = at["flow__thickness"].copy()
 
     def _sync_in(self) -> None:
@@ -644,13 +664,11 @@ class DepthAveragedFlow(Component):
                 float(self.order),
                 float(self.order),
                 self.stop_energy_fraction,
-                0.0,  # threads, set below
             ]
         )
         previous = numba.get_num_threads()
         if self.threads is not None:
             numba.set_num_threads(min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
-        settings[18] = numba.get_num_threads()
         try:
             while True:
                 t, steps, status = drv.advance(
