@@ -271,6 +271,7 @@ class DepthAveragedFlow(Component):
         self._where = np.zeros(2, dtype=np.int64)
         self._balance = {"released": 0.0, "added": 0.0}
         self._read_fields(initial=True)
+        self._write_fields()  # the whole map once; later writes cover what the flow touched
 
     # -- validation ------------------------------------------------------------------
     @staticmethod

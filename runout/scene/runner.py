@@ -205,6 +205,7 @@ def _attributes(prepared: PreparedRun) -> dict[str, Any]:
         "run_wet_threshold": run.wet_threshold,
         "run_arrival_threshold": run.arrival_threshold,
         "run_entrainment_coefficient": run.entrainment_coefficient,
+        "run_stop_energy_fraction": run.stop_energy_fraction,
         "run_boundaries": json.dumps(run.boundaries),
         "release_volume": prepared.release.volume,
         "release_inflow_volume": prepared.release.inflow_volume,
@@ -301,6 +302,7 @@ def run_prepared(
         wet_threshold=run.wet_threshold,
         arrival_threshold=run.arrival_threshold,
         entrainment_coefficient=run.entrainment_coefficient,
+        stop_energy_fraction=run.stop_energy_fraction,
         **({"threads": run.threads} if run.threads else {}),
     )
     for inflow in release.inflows:

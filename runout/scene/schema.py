@@ -161,6 +161,7 @@ class RunConfig:
     erodible_thickness: float | None = None
     erodible_thickness_file: Path | None = None
     stop_at_rest: bool = True
+    stop_energy_fraction: float = 0.01
     threads: int | None = None
     boundaries: dict[str, str] = field(default_factory=lambda: dict.fromkeys(SIDES, "open"))
 
@@ -706,6 +707,14 @@ def _run(t: Table, terrain: TerrainConfig) -> RunConfig:
             "entrainment_coefficient",
         )
     stop = t.boolean("stop_at_rest", True)
+    stop_fraction = t.number(
+        "stop_energy_fraction",
+        0.01,
+        minimum=0.0,
+        maximum=1.0,
+        exclusive_maximum=True,
+        unit="(fraction of the peak kinetic energy)",
+    )
     threads = t.integer("threads", 0, minimum=0) or None
     boundaries = _boundaries(t, terrain)
     t.finish()
@@ -720,6 +729,7 @@ def _run(t: Table, terrain: TerrainConfig) -> RunConfig:
         erodible_thickness=erodible,
         erodible_thickness_file=erodible_file,
         stop_at_rest=stop,
+        stop_energy_fraction=stop_fraction,  # type: ignore[arg-type]
         threads=threads,
         boundaries=boundaries,
     )

@@ -86,6 +86,7 @@ def test_base_scene_defaults(tmp_path):
         0.01,
     )
     assert run.snapshot_interval == pytest.approx(6.0)  # end_time / 50
+    assert run.stop_energy_fraction == 0.01
     assert run.boundaries == dict.fromkeys(("north", "south", "east", "west"), "open")
     assert scene.output.fields == ("flow__thickness", "flow__speed")
     assert scene.output.path is None
@@ -140,6 +141,7 @@ BAD = [
         "<= end_time",
     ),
     ({"run.cfl": "cfl = 1.5"}, "run.cfl", "<= 1"),
+    ({"run.stop_energy_fraction": "stop_energy_fraction = 1.0"}, "run.stop_energy_fraction", "< 1"),
     ({"run.order": "order = 3"}, "run.order", "one of 1, 2"),
     ({"run.boundaries": 'boundaries = "leaky"'}, "run.boundaries", "'open'"),
     ({"run.boundaries": 'boundaries = { north = "periodic" }'}, "run.boundaries", "both periodic"),
