@@ -429,7 +429,16 @@ class DepthAveragedFlow(Component):
         NY, NX = lay.status.shape
         j0, j1 = max(int(bounds[7]), PAD), min(int(bounds[8]), NY - PAD)
         i0, i1 = max(int(bounds[9]), PAD), min(int(bounds[10]), NX - PAD)
-        bounds[7], bounds[8], bounds[9], bounds[10] = NY, 0, NX, 0
+        # restart the window from the current active set: the next step changes these
+        # cells even where they dry out and leave the set
+        a, b = int(bounds[0]), int(bounds[1])
+        lo, hi = self._active[0][a:b], self._active[1][a:b]
+        used = lo < hi
+        if used.any():
+            bounds[7], bounds[8] = a, b
+            bounds[9], bounds[10] = lo[used].min(), hi[used].max()
+        else:
+            bounds[7], bounds[8], bounds[9], bounds[10] = NY, 0, NX, 0
         if j1 <= j0 or i1 <= i0:
             return
         win = (slice(j0, j1), slice(i0, i1))

@@ -196,3 +196,30 @@ def test_the_active_set_makes_results_independent_of_the_map_size():
     assert t_small == t_large
     np.testing.assert_array_equal(small, large)
     assert a_large == a_small < 0.2 * n_small
+
+
+def test_fields_on_the_grid_follow_a_flow_that_leaves_its_release():
+    """Fields are written only where the flow went since the last write: at every
+    snapshot the thickness on the grid must still hold exactly the solver's volume."""
+    slope = 30.0
+    c = math.cos(math.radians(slope))
+    grid = RasterModelGrid((40, 120), xy_spacing=1.0)
+    x, y = grid.x_of_node, grid.y_of_node
+    grid.add_field("topographic__elevation", -math.tan(math.radians(slope)) * x, at="node")
+    grid.add_zeros("flow__thickness", at="node")
+    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+    release(grid, (x - 15.0) ** 2 + (y - 20.0) ** 2 < 25.0, 1.0)
+    flow = DepthAveragedFlow(grid, Coulomb(friction_angle=15.0), stop_energy_fraction=0.0)
+    cell = grid.dx * grid.dy
+    checked = []
+
+    def check(f):
+        on_grid = grid.at_node["flow__thickness"].sum() / c * cell
+        assert on_grid == pytest.approx(f.total_volume(), rel=1e-9)
+        checked.append(f.time)
+
+    flow.run_until(6.0, output_interval=0.5, callback=check, stop_at_rest=False)
+    assert len(checked) >= 12
+    h = grid.at_node["flow__thickness"]
+    assert np.all(h[(x - 15.0) ** 2 + (y - 20.0) ** 2 < 9.0] < 1e-3)  # the release drained
+    assert h.sum() > 0.0
