@@ -25,7 +25,8 @@ import math
 
 from numba import njit
 
-from runout.rheology.kernels import basal_resistance
+from runout.constants import GRAVITY
+from runout.rheology.kernels import VOELLMY, basal_resistance
 
 GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 MAX_ITERATIONS = 60
@@ -34,7 +35,14 @@ RELATIVE_TOLERANCE = 1e-13
 
 @njit(cache=True)
 def _stage(target, c, V, h, L, cth, tau0, weight, kind, params):
-    """Solve ``q + c·R(q) = target`` for ``q`` in ``[0, target]`` (``target > 0``)."""
+    """Solve ``q + c·R(q) = target`` for ``q`` in ``[0, target]`` (``target > 0``).
+
+    Voellmy's ``R`` is quadratic in ``q`` and solved in closed form; the other models by
+    the Illinois method.
+    """
+    if kind == VOELLMY:  # R(q) = ρ g (q L / V)² / ξ · weight
+        a = c * weight * params[0] * GRAVITY * (L / V) ** 2 / params[2]
+        return 2.0 * target / (1.0 + math.sqrt(1.0 + 4.0 * a * target))
     lo, glo = 0.0, -target
     hi = target
     ghi = c * weight * (basal_resistance(kind, params, h, hi / V * L, cth) - tau0)

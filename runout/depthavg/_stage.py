@@ -224,6 +224,8 @@ def _momentum_update(
     the accuracy of the first-order update instead of being averaged twice.
     """
     NY = V.shape[0]
+    # the parameters as scalars (a tuple): no reference counting of an array per call
+    pt = (params[0], params[1], params[2], params[3], params[4], params[5], params[6], params[7])
     for j in prange(1, NY - 1):
         for i in range(lo[j], hi[j]):
             if st[j, i] != CORE:
@@ -253,7 +255,7 @@ def _momentum_update(
                 py = 0.0
             else:
                 px, py = apply_friction(
-                    v_est, px0, py0, px, py, cth[j, i], gx[j, i], gy[j, i], dt, kind, params
+                    v_est, px0, py0, px, py, cth[j, i], gx[j, i], gy[j, i], dt, kind, pt
                 )
             PX1[j, i] = px
             PY1[j, i] = py

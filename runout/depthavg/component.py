@@ -53,6 +53,8 @@ from runout.rheology import Rheology
 __all__ = ["DepthAveragedFlow"]
 
 _STEP_BUDGET = 256
+PARAMETER_SLOTS = 8
+"""Length of the rheology parameter vector handed to the kernels."""
 
 
 def _field_doc(units: str, doc: str, intent: str = "out", optional: bool = False) -> dict:
@@ -226,7 +228,10 @@ class DepthAveragedFlow(Component):
         self.limiter_theta = float(limiter_theta)
         self.max_dt = float(max_dt)
         self.threads = threads
-        self._kind, self._params = rheology.numba_form()
+        self._kind, params = rheology.numba_form()
+        # padded to a fixed length: the kernels hold it as a tuple of scalars
+        self._params = np.zeros(max(PARAMETER_SLOTS, params.size))
+        self._params[: params.size] = params
         self._time = 0.0
         self._steps = 0
         self._inflows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
@@ -472,10 +477,13 @@ class DepthAveragedFlow(Component):
             z = at["topographic__elevation"].reshape(shape)[nodes]
             keep = lay.status[win] == CLOSED
             z[~keep] = geo.z[win][~keep]
-        self._written = at["flow__thickness"].copy()
+        written = self._written.reshape(shape)
+        written[nodes] = at["flow__thickness"].reshape(shape)[nodes]
 
     def _sync_in(self) -> None:
-        if not np.array_equal(self._grid.at_node["flow__thickness"], self._written, equal_nan=True):
+        # the thickness on the grid is finite after every write, so a plain comparison
+        # finds any change the user made (NaN included)
+        if not np.array_equal(self._grid.at_node["flow__thickness"], self._written):
             closed = np.asarray(self._grid.status_at_node) == self._grid.BC_NODE_IS_CLOSED
             self._check_thickness(self._grid.at_node["flow__thickness"], closed)
             self._read_fields()
