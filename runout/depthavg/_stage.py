@@ -224,7 +224,8 @@ def _momentum_update(
     the accuracy of the first-order update instead of being averaged twice.
     """
     NY = V.shape[0]
-    # the parameters as scalars (a tuple): no reference counting of an array per call
+    # the parameters as scalars (a tuple of PARAMETER_SLOTS = 8, see component.py): no
+    # reference counting of an array per call
     pt = (params[0], params[1], params[2], params[3], params[4], params[5], params[6], params[7])
     for j in prange(1, NY - 1):
         for i in range(lo[j], hi[j]):

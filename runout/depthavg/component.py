@@ -230,7 +230,12 @@ class DepthAveragedFlow(Component):
         self.threads = threads
         self._kind, params = rheology.numba_form()
         # padded to a fixed length: the kernels hold it as a tuple of scalars
-        self._params = np.zeros(max(PARAMETER_SLOTS, params.size))
+        if params.size > PARAMETER_SLOTS:
+            raise ValueError(
+                f"{type(rheology).__name__} has {params.size} kernel parameters; "
+                f"the solver holds at most {PARAMETER_SLOTS} (raise PARAMETER_SLOTS)"
+            )
+        self._params = np.zeros(PARAMETER_SLOTS)
         self._params[: params.size] = params
         self._time = 0.0
         self._steps = 0
