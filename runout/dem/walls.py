@@ -234,17 +234,13 @@ class BedProfile(Wall):
     spline: object = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
-        from scipy.interpolate import CubicSpline
+        from runout._section import section_spline  # scipy only when a profile is built
 
-        x = np.asarray(self.x, dtype=float)
-        z = np.asarray(self.z, dtype=float)
-        if x.ndim != 1 or x.shape != z.shape or x.size < 2:
-            raise ValueError("BedProfile x and z must be 1-D of the same length >= 2")
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
-            raise ValueError("BedProfile points must be finite")
-        if np.any(np.diff(x) <= 0):
-            raise ValueError("BedProfile x must be strictly increasing")
-        object.__setattr__(self, "spline", CubicSpline(x, z, bc_type=self.bc_type))
+        try:
+            spline = section_spline(self.x, self.z, self.bc_type)
+        except ValueError as err:
+            raise ValueError(f"BedProfile: {err}") from None
+        object.__setattr__(self, "spline", spline)
 
     def pack(self, dim):
         sp = self.spline

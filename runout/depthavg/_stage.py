@@ -25,6 +25,9 @@ from runout.depthavg._reconstruct import CLOSED, CORE, OPEN, bed_at_face, recons
 from runout.depthavg._riemann import hll_flux, wall_flux
 from runout.depthavg._twin import parallel_and_serial
 
+PARAMETER_SLOTS = 8
+"""Length of the rheology parameter vector the kernels take (padded; held as a tuple)."""
+
 
 @njit(cache=True, inline="always")
 def _face(V, Pn, Pt, z, c2, cth, st, zf, j0, i0, j1, i1, dj, di, order, g, thr, theta):
@@ -224,8 +227,7 @@ def _momentum_update(
     the accuracy of the first-order update instead of being averaged twice.
     """
     NY = V.shape[0]
-    # the parameters as scalars (a tuple of PARAMETER_SLOTS = 8, see component.py): no
-    # reference counting of an array per call
+    # the parameters as scalars (a tuple): no reference counting of an array per call
     pt = (params[0], params[1], params[2], params[3], params[4], params[5], params[6], params[7])
     for j in prange(1, NY - 1):
         for i in range(lo[j], hi[j]):

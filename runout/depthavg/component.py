@@ -47,14 +47,13 @@ from runout.constants import GRAVITY
 from runout.depthavg import _driver as drv
 from runout.depthavg._layout import PAD, build_geometry, build_layout
 from runout.depthavg._reconstruct import CLOSED, CORE
+from runout.depthavg._stage import PARAMETER_SLOTS
 from runout.depthavg.errors import InstabilityError
 from runout.rheology import Rheology
 
 __all__ = ["DepthAveragedFlow"]
 
 _STEP_BUDGET = 256
-PARAMETER_SLOTS = 8
-"""Length of the rheology parameter vector handed to the kernels."""
 
 
 def _field_doc(units: str, doc: str, intent: str = "out", optional: bool = False) -> dict:

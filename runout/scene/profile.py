@@ -15,7 +15,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import quad
-from scipy.interpolate import CubicSpline
+
+from runout._section import section_spline
 
 __all__ = ["BedProfile", "profile_grid"]
 
@@ -48,14 +49,6 @@ class BedProfile:
         end_conditions: str = "natural",
         end_slopes: tuple[float, float] | None = None,
     ):
-        x = np.asarray(x, dtype=float)
-        z = np.asarray(z, dtype=float)
-        if x.ndim != 1 or x.shape != z.shape or x.size < 2:
-            raise ValueError("x and z must be 1-D sequences of the same length, at least 2")
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
-            raise ValueError("x and z must be finite")
-        if np.any(np.diff(x) <= 0.0):
-            raise ValueError("x must be strictly increasing")
         if end_conditions == "natural":
             if end_slopes is not None:
                 raise ValueError("end_slopes are given only with clamped ends")
@@ -68,8 +61,8 @@ class BedProfile:
             )
         self.end_conditions = end_conditions
         self.end_slopes = tuple(end_slopes) if end_slopes is not None else None
-        self.points = (x, z)
-        self.spline = CubicSpline(x, z, bc_type=bc)
+        self.spline = section_spline(x, z, bc)
+        self.points = (np.asarray(x, dtype=float), np.asarray(z, dtype=float))
 
     @property
     def x_min(self) -> float:
