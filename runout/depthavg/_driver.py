@@ -16,14 +16,16 @@ from numba import njit, prange
 
 from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN
 from runout.depthavg._stage import (
-    face_fluxes,
-    face_fluxes_serial,
+    bed_speed,
     mass_update,
     mass_update_serial,
-    momentum_update,
-    momentum_update_serial,
     outflow_factors,
     outflow_factors_serial,
+    prepare,
+    prepare_serial,
+    split_rows,
+    sweep,
+    sweep_serial,
 )
 from runout.depthavg._twin import parallel_and_serial
 
@@ -170,33 +172,6 @@ def copy_active(src, dst, lo, hi, pad, parallel=True):
         _copy3_serial(src[0], src[1], src[2], dst[0], dst[1], dst[2], lo, hi, pad)
 
 
-def _heun_average_kernel(V, V2, PX2, PY2, st, lo, hi, cth, thr):
-    """Heun's volume ``(V + V2)/2`` (the momentum of the final stage is already final)."""
-    NY = V.shape[0]
-    for j in prange(NY):
-        for i in range(lo[j], hi[j]):
-            if st[j, i] != CORE:
-                continue
-            V2[j, i] = 0.5 * (V[j, i] + V2[j, i])
-            if V2[j, i] * cth[j, i] < thr:
-                PX2[j, i] = 0.0
-                PY2[j, i] = 0.0
-
-
-heun_average, heun_average_serial = parallel_and_serial(_heun_average_kernel)
-
-
-@njit(cache=True)
-def bed_speed(V, PX, PY, gx, gy):
-    """Speed along the bed from the map-projected momentum."""
-    if V <= 0.0:
-        return 0.0
-    ux = PX / V
-    uy = PY / V
-    uz = gx * ux + gy * uy
-    return math.sqrt(ux * ux + uy * uy + uz * uz)
-
-
 @njit(cache=True)
 def measure(state, c2, gx, gy, st, lo, hi, g, dx, dy, rows, parallel=True):
     """Per row: CFL rate, kinetic energy, max speed (and column), moving cells, first NaN."""
@@ -331,15 +306,18 @@ _row_extents, _row_extents_serial = parallel_and_serial(_row_extents_kernel)
 
 
 @njit(cache=True)
-def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, parallel=True):
+def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, parallel=True, scan=True):
     """Active columns: cells holding material, widened by ``halo`` in x and y.
 
     Only the previous active columns can hold material, except inflow nodes, which
-    are added explicitly. ``bounds`` = (first row, last row + 1, jmin, jmax, imin, imax,
-    active cell count, then the window touched since the fields were last written:
-    row from, row to, column from, column to).
+    are added explicitly. With ``scan=False`` the occupied columns ``ra, rb`` were
+    already measured (by the final stage of the step). ``bounds`` = (first row, last
+    row + 1, jmin, jmax, imin, imax, active cell count, then the window touched since
+    the fields were last written: row from, row to, column from, column to).
     """
-    if parallel:
+    if not scan:
+        pass
+    elif parallel:
         _row_extents(V, lo, hi, ra, rb)
     else:
         _row_extents_serial(V, lo, hi, ra, rb)
@@ -478,8 +456,8 @@ def _stage(
     geom,
     faces,
     work,
-    lo,
-    hi,
+    active,
+    rows,
     ghosts,
     dt,
     dx,
@@ -491,138 +469,44 @@ def _stage(
     kind,
     params,
     heun_final,
+    final,
     parallel,
+    parts,
 ):
     """One stage ``dst = src + dt L(src)`` with friction; returns the volume to open boundaries.
 
-    ``base`` is the state at the start of the step (used by the final Heun stage).
+    ``base`` is the state at the start of the step (used by the final Heun stage). The
+    ``final`` stage of a step measures the new state into ``rows`` and the occupied
+    columns into ``active``. ``parts`` is the number of row chunks (threads).
     """
     V, PX, PY = src
     V1, PX1, PY1 = dst
     z, c2, cth, gx, gy, zfx, zfy, st = geom
-    XM, XPL, XPR, XT, YM, YPL, YPR, YT = faces
-    held, fac, outflow, DPX, DPY = work
+    XM, YM = faces
+    held, fac, outflow, DPX, DPY, UX, UY, BX, BY = work
+    lo, hi, ra, rb, bounds = active
     fill_ghosts(V, PX, PY, ghosts)
     if parallel:
-        face_fluxes(
-            V,
-            PX,
-            PY,
-            z,
-            c2,
-            cth,
-            st,
-            zfx,
-            zfy,
-            lo,
-            hi,
-            order,
-            g,
-            thr,
-            theta,
-            XM,
-            XPL,
-            XPR,
-            XT,
-            YM,
-            YPL,
-            YPR,
-            YT,
-        )
-        momentum_update(
-            V,
-            PX,
-            PY,
-            cth,
-            gx,
-            gy,
-            st,
-            lo,
-            hi,
-            dt,
-            dx,
-            dy,
-            thr,
-            kind,
-            params,
-            XM,
-            XPL,
-            XPR,
-            XT,
-            YM,
-            YPL,
-            YPR,
-            YT,
-            PX1,
-            PY1,
-            held,
-            heun_final,
-            base[0],
-            base[1],
-            base[2],
-            DPX,
-            DPY,
-        )
+        prepare(V, PX, PY, z, c2, cth, st, lo, hi, g, thr, True, V1, PX1, PY1, UX, UY, BX, BY)
     else:
-        face_fluxes_serial(
-            V,
-            PX,
-            PY,
-            z,
-            c2,
-            cth,
-            st,
-            zfx,
-            zfy,
-            lo,
-            hi,
-            order,
-            g,
-            thr,
-            theta,
-            XM,
-            XPL,
-            XPR,
-            XT,
-            YM,
-            YPL,
-            YPR,
-            YT,
+        prepare_serial(
+            V, PX, PY, z, c2, cth, st, lo, hi, g, thr, True, V1, PX1, PY1, UX, UY, BX, BY
         )
-        momentum_update_serial(
-            V,
-            PX,
-            PY,
-            cth,
-            gx,
-            gy,
-            st,
-            lo,
-            hi,
-            dt,
-            dx,
-            dy,
-            thr,
-            kind,
-            params,
-            XM,
-            XPL,
-            XPR,
-            XT,
-            YM,
-            YPL,
-            YPR,
-            YT,
-            PX1,
-            PY1,
-            held,
-            heun_final,
-            base[0],
-            base[1],
-            base[2],
-            DPX,
-            DPY,
-        )
+    chunks = np.empty(parts + 1, dtype=np.int64)
+    split_rows(lo, hi, bounds[0], bounds[1], parts, chunks)
+    buffers = np.zeros((parts, 3, V.shape[1]))
+    if parallel:
+        sweep(
+            V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
+            lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
+            XM, YM, PX1, PY1, held, heun_final, base[0], base[1], base[2], DPX, DPY,
+        )  # fmt: skip
+    else:
+        sweep_serial(
+            V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
+            lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
+            XM, YM, PX1, PY1, held, heun_final, base[0], base[1], base[2], DPX, DPY,
+        )  # fmt: skip
     fill_looped_flags(held, fac, ghosts)
     if parallel:
         outflow_factors(V, st, lo, hi, dt, dx, dy, XM, YM, held, fac)
@@ -630,11 +514,15 @@ def _stage(
         outflow_factors_serial(V, st, lo, hi, dt, dx, dy, XM, YM, held, fac)
     fill_looped_flags(held, fac, ghosts)
     if parallel:
-        mass_update(V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow)
+        mass_update(
+            V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
+            final, heun_final, base[0], c2, gx, gy, g, rows, ra, rb,
+        )  # fmt: skip
     else:
         mass_update_serial(
-            V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow
-        )
+            V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
+            final, heun_final, base[0], c2, gx, gy, g, rows, ra, rb,
+        )  # fmt: skip
     return outflow.sum()
 
 
@@ -665,8 +553,9 @@ def advance(
 
     ``settings`` (float64) = dx, dy, g, cfl, thr, theta, fixed_dt, rho, arrival,
     rest_speed, entrainment, energy_budget, max_dt, inflow_end, zmin, order, halo,
-    stop_fraction. (No ``numba.get_num_threads`` in here: a compiled call of it is a
-    dynamic global and would keep this function out of the cache.)
+    stop_fraction, threads (the number of row chunks of the parallel kernels; no
+    ``numba.get_num_threads`` in here: a compiled call of it is a dynamic global and
+    would keep this function out of the cache).
     Returns ``(t, steps, status)``; ``where`` receives ``(row, column)`` of a failure.
     The state is only committed after a step passed its checks.
     """
@@ -688,6 +577,7 @@ def advance(
     order = int(settings[15])
     halo = int(settings[16])
     stop_fraction = settings[17]
+    threads = max(1, int(settings[18]))
     lo, hi, ra, rb, bounds = active
     z, c2, cth, gx, gy, zfx, zfy, st = geom
     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r = rows
@@ -707,61 +597,19 @@ def advance(
         # the parallel kernels, even on one thread, once the active set is large: their
         # loops compile to faster code than the serial twins (measured 1.2-2.3x)
         par = bounds[6] >= PARALLEL_MIN_CELLS
-        copy_active(state, stage1, lo, hi, 2, par)
+        parts = threads if par else 1
         out = _stage(
-            state,
-            stage1,
-            state,
-            geom,
-            faces,
-            work,
-            lo,
-            hi,
-            ghosts,
-            dt,
-            dx,
-            dy,
-            order,
-            g,
-            thr,
-            theta,
-            kind,
-            params,
-            False,
-            par,
-        )
+            state, stage1, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
+            order, g, thr, theta, kind, params, False, order == 1, par, parts,
+        )  # fmt: skip
         new = stage1
         if order == 2:
-            copy_active(stage1, stage2, lo, hi, 2, par)
             out2 = _stage(
-                stage1,
-                stage2,
-                state,
-                geom,
-                faces,
-                work,
-                lo,
-                hi,
-                ghosts,
-                dt,
-                dx,
-                dy,
-                order,
-                g,
-                thr,
-                theta,
-                kind,
-                params,
-                True,
-                par,
-            )
-            if par:
-                heun_average(state[0], stage2[0], stage2[1], stage2[2], st, lo, hi, cth, thr)
-            else:
-                heun_average_serial(state[0], stage2[0], stage2[1], stage2[2], st, lo, hi, cth, thr)
+                stage1, stage2, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
+                order, g, thr, theta, kind, params, True, True, par, parts,
+            )  # fmt: skip
             out = 0.5 * (out + out2)
             new = stage2
-        measure(new, c2, gx, gy, st, lo, hi, g, dx, dy, rows, par)
         for j in range(lam_r.size):
             if bad_r[j] >= 0:
                 where[0] = j
@@ -830,7 +678,7 @@ def advance(
                 peaks[2],
                 peaks[3],
             )
-        update_active(state[0], lo, hi, halo, ra, rb, bounds, inflow, par)
+        update_active(state[0], lo, hi, halo, ra, rb, bounds, inflow, par, False)
         acc[ACC_LAMBDA] = max(lam_r.max(), inflow_rate(state, c2, inflow, g, dx, dy))
         acc[ACC_KINETIC] = ke
         acc[ACC_PEAK_KINETIC] = max(acc[ACC_PEAK_KINETIC], ke)

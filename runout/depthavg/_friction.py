@@ -26,14 +26,14 @@ import math
 from numba import njit
 
 from runout.constants import GRAVITY
-from runout.rheology.kernels import VOELLMY, basal_resistance
+from runout.rheology.kernels import FRICTIONLESS, VOELLMY, basal_resistance
 
 GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 MAX_ITERATIONS = 60
 RELATIVE_TOLERANCE = 1e-13
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _stage(target, c, V, h, L, cth, tau0, weight, kind, params):
     """Solve ``q + c·R(q) = target`` for ``q`` in ``[0, target]`` (``target > 0``).
 
@@ -71,7 +71,7 @@ def _stage(target, c, V, h, L, cth, tau0, weight, kind, params):
     return q
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def apply_friction(V, Px0, Py0, Px, Py, cth, gx, gy, dt, kind, params):
     """Momentum after basal resistance over ``dt``.
 
@@ -97,6 +97,8 @@ def apply_friction(V, Px0, Py0, Px, Py, cth, gx, gy, dt, kind, params):
     Px, Py : float
         The new momentum; exactly zero when the cell is brought to (or stays at) rest.
     """
+    if kind == FRICTIONLESS:
+        return Px, Py
     p = math.sqrt(Px * Px + Py * Py)
     if p == 0.0:
         return 0.0, 0.0

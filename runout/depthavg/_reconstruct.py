@@ -51,7 +51,7 @@ FROUDE_FAST = 0.75
 """Above this Froude number a cell is reconstructed bed-parallel only."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def minmod3(a, b, theta):
     """Generalised minmod limiter of the one-sided differences ``a`` and ``b``."""
     if a * b <= 0.0:
@@ -62,7 +62,7 @@ def minmod3(a, b, theta):
     return max(theta * a, c, theta * b)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def cell_velocity(V, P, cth, thr):
     """Velocity ``P/V`` of a cell, zero for films thinner than ``thr`` (bed-normal)."""
     if V * cth < thr or V <= 0.0:
@@ -70,12 +70,12 @@ def cell_velocity(V, P, cth, thr):
     return P / V
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _limited(q, qm, qp, theta):
     return minmod3(q - qm, qp - q, theta)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def bed_at_face(zc, sc, zm, sm, zp, sp, side):
     """Bed of a cell at its face on ``side`` (±1): linear, minmod-limited.
 
@@ -94,22 +94,62 @@ def bed_at_face(zc, sc, zm, sm, zp, sp, side):
     return zc + 0.5 * side * _limited(zc, zm, zp, 1.0)
 
 
-@njit(cache=True)
-def reconstruct(
-    Vc, Pnc, Ptc, zc, c2c, cthc, sc,
-    Vm, Pnm, Ptm, zm, c2m, cthm, sm,
-    Vp, Pnp, Ptp, zp, c2p, cthp, sp,
-    zf, zs, side, order, g, thr, theta,
+@njit(cache=True, inline="always", error_model="numpy")
+def _neighbour_surface(Wn, zn, sn, zc, Wc, eta):
+    """Bed, depth and surface of a neighbour as the cell sees them.
+
+    A closed neighbour mirrors the cell; a dry neighbour above the cell's surface
+    counts as level with it.
+    """
+    if sn == CLOSED:
+        return zc, Wc, eta
+    return zn, Wn, (zn + Wn if Wn > 0.0 else min(zn, eta))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def hydrostatic_weight(Vc, zc, c2c, sc, speed2, Vm, zm, c2m, sm, Vp, zp, c2p, sp, g):
+    """Weight ``β`` of the hydrostatic form of a cell along one axis.
+
+    ``Vc, zc, c2c, sc`` are the cell's volume, bed, ``cos²θ`` and status, ``speed2``
+    the square of its velocity (map axes), and ``m``/``p`` the neighbours behind and
+    ahead along the axis. 1 for a level surface of slow material, 0 for a surface
+    parallel to the bed or a fast flow (see the module docstring).
+    """
+    Wc = c2c * Vc
+    if Wc <= 0.0 or sc == OPEN:
+        return 1.0
+    eta = zc + Wc
+    zm, _, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
+    zp, _, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
+    bed_rise = abs(zp - zm)
+    if bed_rise <= 0.0:
+        return 1.0
+    ratio = abs(etap - etam) / bed_rise
+    beta = (PARALLEL_RATIO - ratio) / (PARALLEL_RATIO - LEVEL_RATIO)
+    beta = min(1.0, max(0.0, beta))
+    if beta > 0.0 and speed2 != 0.0:
+        froude = math.sqrt(speed2 / (g * c2c * Wc))
+        slow = (FROUDE_FAST - froude) / (FROUDE_FAST - FROUDE_SLOW)
+        beta *= min(1.0, max(0.0, slow))
+    return beta
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def face_state(
+    Vc, zc, c2c, cthc, sc, unc, utc, beta,
+    Vm, zm, c2m, sm, unm, utm,
+    Vp, zp, c2p, sp, unp, utp,
+    zf, zs, side, order, thr, theta,
 ):  # fmt: skip
     """Face values of a cell on its face in direction ``side`` (±1) along an axis.
 
-    The cell's volume ``V``, momenta ``Pn`` (normal to the face) and ``Pt``
-    (tangential), bed ``z``, pressure factor ``c2``, ``cosθ`` and status come with
-    suffix ``c``; those of its neighbours behind and ahead along the axis with ``m``
-    and ``p``. ``zf`` is the continuous bed at the face, ``zs`` the hydrostatic face
-    bed (the higher of the two cells' beds at the face). All arguments are scalars,
-    so that the compiler inlines the function into the face loops without reference
-    counting of arrays.
+    The cell's volume ``V``, bed ``z``, pressure factor ``c2``, ``cosθ``, status, the
+    velocities normal (``un``) and tangential (``ut``) to the face (zero for films) and
+    its hydrostatic weight ``beta`` come with suffix ``c``; those of its neighbours
+    behind and ahead along the axis with ``m`` and ``p``. ``zf`` is the continuous
+    bed at the face, ``zs`` the hydrostatic face bed (the higher of the two cells' beds
+    at the face). All arguments are scalars, so that the compiler inlines the function
+    into the face loops.
 
     Returns
     -------
@@ -118,49 +158,16 @@ def reconstruct(
     Wc = c2c * Vc
     if Wc <= 0.0:
         return 0.0, zf, 0.0, 0.0
-    un = cell_velocity(Vc, Pnc, cthc, thr)
-    ut = cell_velocity(Vc, Ptc, cthc, thr)
     eta = zc + Wc
-    # neighbours along the face direction (mirrored at walls; a dry neighbour above the
-    # surface counts as level with it)
-    if sc == OPEN:
-        zm, zp, Wm, Wp, etam, etap = zc, zc, Wc, Wc, eta, eta
-    else:
-        if sm == CLOSED:
-            zm, Wm, etam = zc, Wc, eta
-        else:
-            Wm = c2m * Vm
-            etam = zm + Wm if Wm > 0.0 else min(zm, eta)
-        if sp == CLOSED:
-            zp, Wp, etap = zc, Wc, eta
-        else:
-            Wp = c2p * Vp
-            etap = zp + Wp if Wp > 0.0 else min(zp, eta)
-    # weight of the hydrostatic form: 1 for a level surface of slow material, 0 for a
-    # surface parallel to the bed or for a fast flow
-    bed_rise = abs(zp - zm)
-    if bed_rise > 0.0:
-        ratio = abs(etap - etam) / bed_rise
-        beta = (PARALLEL_RATIO - ratio) / (PARALLEL_RATIO - LEVEL_RATIO)
-        beta = min(1.0, max(0.0, beta))
-        if beta > 0.0 and (un != 0.0 or ut != 0.0):
-            froude = math.sqrt((un * un + ut * ut) / (g * c2c * Wc))
-            slow = (FROUDE_FAST - froude) / (FROUDE_FAST - FROUDE_SLOW)
-            beta *= min(1.0, max(0.0, slow))
-    else:
-        beta = 1.0
+    un, ut = unc, utc
     Wd = Wc
     if order == 2 and sc != OPEN:
+        _, Wm, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
+        _, Wp, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
         if sm == CLOSED:
             unm, utm = -un, ut
-        else:
-            unm = cell_velocity(Vm, Pnm, cthm, thr)
-            utm = cell_velocity(Vm, Ptm, cthm, thr)
         if sp == CLOSED:
             unp, utp = -un, ut
-        else:
-            unp = cell_velocity(Vp, Pnp, cthp, thr)
-            utp = cell_velocity(Vp, Ptp, cthp, thr)
         half = 0.5 * side
         Wd = Wc + half * _limited(Wc, Wm, Wp, theta)
         eta = eta + half * _limited(eta, etam, etap, theta)

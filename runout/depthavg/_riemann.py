@@ -24,7 +24,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def hll_flux(WL, uL, vL, WR, uR, vR, c2, g):
     """Numerical flux across a face.
 
@@ -79,7 +79,7 @@ def hll_flux(WL, uL, vL, WR, uR, vR, c2, g):
     return mass, mom, tang
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wall_flux(W, u, c2, g, wall_on_right):
     """Flux through a reflecting wall next to a cell of pressure depth ``W``.
 

@@ -1,15 +1,20 @@
 """One explicit stage of the finite-volume update, as four race-free passes.
 
-1. :func:`face_fluxes` — every face touching an active cell, once: mass, normal momentum
-   split into the values seen by the left and the right cell (they differ by the
-   half-cell bed source), tangential momentum.
-2. :func:`momentum_update` — every active cell gathers its faces, applies the basal
-   resistance and marks itself *held* when it was and stays exactly at rest.
+1. :func:`prepare` — over the active window widened by two cells: copies the source
+   state into the destination and stores each cell's velocities (zero for films) and
+   its hydrostatic weights along x and y, so that the faces do not recompute them.
+2. :func:`sweep` — rows in chunks (one per thread); every face touching an active
+   cell is computed once (x faces rolling along the row, y faces carried from row to
+   row in a buffer), and each active cell gathers its momentum fluxes, applies the
+   basal resistance and marks itself *held* when it was and stays exactly at rest.
+   Only the mass fluxes are stored.
 3. :func:`outflow_factors` — the share of its outflow each cell can actually deliver
    (< 1 only if it would otherwise go negative).
 4. :func:`mass_update` — every cell gathers its mass fluxes, scaled by the donor's
    factor; a face between two held cells carries no mass, so a deposit at rest
-   stays at rest (no creep from numerical diffusion).
+   stays at rest (no creep from numerical diffusion). The final stage of a step also
+   forms Heun's average and measures the new state (CFL rate, kinetic energy, speed,
+   non-finite values, occupied columns) in the same pass.
 
 Arrays are the internal (padded) rasters ``(NY, NX)``; ``lo[j]:hi[j]`` is the range
 of active columns of row ``j``. X faces ``[j, i]`` lie between ``(j, i)`` and
@@ -18,48 +23,98 @@ of active columns of row ``j``. X faces ``[j, i]`` lie between ``(j, i)`` and
 
 from __future__ import annotations
 
+import math
+
 from numba import njit, prange
 
 from runout.depthavg._friction import apply_friction
-from runout.depthavg._reconstruct import CLOSED, CORE, OPEN, bed_at_face, reconstruct
+from runout.depthavg._reconstruct import (
+    CLOSED,
+    CORE,
+    OPEN,
+    bed_at_face,
+    cell_velocity,
+    face_state,
+    hydrostatic_weight,
+)
 from runout.depthavg._riemann import hll_flux, wall_flux
 from runout.depthavg._twin import parallel_and_serial
+from runout.rheology.kernels import FRICTIONLESS
 
 PARAMETER_SLOTS = 8
 """Length of the rheology parameter vector the kernels take (padded; held as a tuple)."""
 
 
-@njit(cache=True, inline="always")
-def _face(V, Pn, Pt, z, c2, cth, st, zf, j0, i0, j1, i1, dj, di, order, g, thr, theta):
-    """Fluxes of the face between cells ``(j0, i0)`` (left) and ``(j1, i1)`` (right).
+# -- pass 1: primitives ----------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def window(lo, hi, j, pad, NX):
+    """Columns ``[a, b)`` of row ``j`` within ``pad`` cells of an active cell."""
+    NY = lo.size
+    a, b = NX, 0
+    for k in range(max(0, j - pad), min(NY, j + pad + 1)):
+        if lo[k] < hi[k]:
+            a = min(a, lo[k])
+            b = max(b, hi[k])
+    return max(0, a - pad), min(NX, b + pad)
 
-    Loads the four cells of the stencil along the face direction and hands scalars to
-    :func:`_face_values` (inlined here so that the loops read the arrays directly).
+
+def _prepare(V, PX, PY, z, c2, cth, st, lo, hi, g, thr, copy, V1, PX1, PY1, UX, UY, BX, BY):
+    """Pass 1: ``dst = src`` (if ``copy``), velocities and hydrostatic weights.
+
+    Over the active window widened by two cells (the second-order stencil).
     """
-    ja, ia, jb, ib = j0 - dj, i0 - di, j1 + dj, i1 + di
-    return _face_values(
-        V[ja, ia], Pn[ja, ia], Pt[ja, ia], z[ja, ia], c2[ja, ia], cth[ja, ia], st[ja, ia],
-        V[j0, i0], Pn[j0, i0], Pt[j0, i0], z[j0, i0], c2[j0, i0], cth[j0, i0], st[j0, i0],
-        V[j1, i1], Pn[j1, i1], Pt[j1, i1], z[j1, i1], c2[j1, i1], cth[j1, i1], st[j1, i1],
-        V[jb, ib], Pn[jb, ib], Pt[jb, ib], z[jb, ib], c2[jb, ib], cth[jb, ib], st[jb, ib],
-        zf, order, g, thr, theta,
-    )  # fmt: skip
+    NY, NX = V.shape
+    for j in prange(NY):
+        a, b = window(lo, hi, j, 2, NX)
+        for i in range(a, b):
+            v = V[j, i]
+            if copy:
+                V1[j, i] = v
+                PX1[j, i] = PX[j, i]
+                PY1[j, i] = PY[j, i]
+            ux = cell_velocity(v, PX[j, i], cth[j, i], thr)
+            uy = cell_velocity(v, PY[j, i], cth[j, i], thr)
+            UX[j, i] = ux
+            UY[j, i] = uy
+        if j < 1 or j > NY - 2:
+            continue
+        for i in range(max(a, 1), min(b, NX - 1)):
+            v = V[j, i]
+            if v <= 0.0:
+                BX[j, i] = 1.0
+                BY[j, i] = 1.0
+                continue
+            ux = UX[j, i]
+            uy = UY[j, i]
+            speed2 = ux * ux + uy * uy
+            zc, cc, sc = z[j, i], c2[j, i], st[j, i]
+            BX[j, i] = hydrostatic_weight(
+                v, zc, cc, sc, speed2,
+                V[j, i - 1], z[j, i - 1], c2[j, i - 1], st[j, i - 1],
+                V[j, i + 1], z[j, i + 1], c2[j, i + 1], st[j, i + 1], g,
+            )  # fmt: skip
+            BY[j, i] = hydrostatic_weight(
+                v, zc, cc, sc, speed2,
+                V[j - 1, i], z[j - 1, i], c2[j - 1, i], st[j - 1, i],
+                V[j + 1, i], z[j + 1, i], c2[j + 1, i], st[j + 1, i], g,
+            )  # fmt: skip
 
 
-@njit(cache=True)
-def _face_values(
-    Va, Pna, Pta, za, c2a, ctha, sa,
-    V0, Pn0, Pt0, z0, c20, cth0, s0,
-    V1, Pn1, Pt1, z1, c21, cth1, s1,
-    Vb, Pnb, Ptb, zb, c2b, cthb, sb,
-    zf, order, g, thr, theta,
-):  # fmt: skip
-    """Fluxes of the face between cells 0 (left) and 1 (right), from scalars.
+# -- pass 2: faces and momentum --------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def face_values(A, C0, C1, B, zf, order, g, thr, theta):
+    """Fluxes of the face between cells 0 (left) and 1 (right).
 
-    Cell ``a`` is the left cell's other neighbour, ``b`` the right cell's. Returns the
-    mass flux, the normal momentum flux seen by the left and by the right cell (with
-    their half-cell bed sources) and the tangential momentum flux.
+    Each cell comes as the tuple of :func:`_cell`: volume, bed, ``cos²θ``, ``cosθ``,
+    status, velocities normal and tangential to the face, hydrostatic weight along the
+    face normal. Cell ``A`` is the left cell's other neighbour, ``B`` the right cell's.
+    Returns the mass flux, the normal momentum flux seen by the left and by the right
+    cell (with their half-cell bed sources) and the tangential momentum flux.
     """
+    Va, za, c2a, _, sa, una, uta, _ = A
+    V0, z0, c20, cth0, s0, un0, ut0, b0 = C0
+    V1, z1, c21, cth1, s1, un1, ut1, b1 = C1
+    Vb, zb, c2b, _, sb, unb, utb, _ = B
     if s0 != CORE and s1 != CORE:
         return 0.0, 0.0, 0.0, 0.0
     # two films (or dry cells) exchange nothing: otherwise round-off films diffuse a
@@ -67,25 +122,23 @@ def _face_values(
     if V0 * cth0 < thr and V1 * cth1 < thr:
         return 0.0, 0.0, 0.0, 0.0
     if s1 == CLOSED:
-        W, ze, un, _ = reconstruct(
-            V0, Pn0, Pt0, z0, c20, cth0, s0,
-            Va, Pna, Pta, za, c2a, ctha, sa,
-            V1, Pn1, Pt1, z1, c21, cth1, s1,
-            zf, zf, 1, order, g, thr, theta,
+        W, ze, un, _ = face_state(
+            V0, z0, c20, cth0, s0, un0, ut0, b0,
+            Va, za, c2a, sa, una, uta,
+            V1, z1, c21, s1, un1, ut1,
+            zf, zf, 1, order, thr, theta,
         )  # fmt: skip
         _, p, _ = wall_flux(W, un, c20, g, True)
-        left = p + 0.5 * g * (W + c20 * V0) * (ze - z0)
-        return 0.0, left, 0.0, 0.0
+        return 0.0, p + 0.5 * g * (W + c20 * V0) * (ze - z0), 0.0, 0.0
     if s0 == CLOSED:
-        W, ze, un, _ = reconstruct(
-            V1, Pn1, Pt1, z1, c21, cth1, s1,
-            V0, Pn0, Pt0, z0, c20, cth0, s0,
-            Vb, Pnb, Ptb, zb, c2b, cthb, sb,
-            zf, zf, -1, order, g, thr, theta,
+        W, ze, un, _ = face_state(
+            V1, z1, c21, cth1, s1, un1, ut1, b1,
+            V0, z0, c20, s0, un0, ut0,
+            Vb, zb, c2b, sb, unb, utb,
+            zf, zf, -1, order, thr, theta,
         )  # fmt: skip
         _, p, _ = wall_flux(W, un, c21, g, False)
-        right = p + 0.5 * g * (W + c21 * V1) * (ze - z1)
-        return 0.0, 0.0, right, 0.0
+        return 0.0, 0.0, p + 0.5 * g * (W + c21 * V1) * (ze - z1), 0.0
     zs = max(bed_at_face(z0, s0, za, sa, z1, s1, 1), bed_at_face(z1, s1, z0, s0, zb, sb, -1))
     # A shoreline: a dry cell whose bed is above the wet cell's surface. The face bed is
     # raised to that surface, so that the wet side shows no depth there and a lake at
@@ -98,17 +151,17 @@ def _face_values(
         eta = z1 + c21 * V1
         if z0 >= eta:
             zs = max(zs, eta)
-    WL, zL, uL, vL = reconstruct(
-        V0, Pn0, Pt0, z0, c20, cth0, s0,
-        Va, Pna, Pta, za, c2a, ctha, sa,
-        V1, Pn1, Pt1, z1, c21, cth1, s1,
-        zf, zs, 1, order, g, thr, theta,
+    WL, zL, uL, vL = face_state(
+        V0, z0, c20, cth0, s0, un0, ut0, b0,
+        Va, za, c2a, sa, una, uta,
+        V1, z1, c21, s1, un1, ut1,
+        zf, zs, 1, order, thr, theta,
     )  # fmt: skip
-    WR, zR, uR, vR = reconstruct(
-        V1, Pn1, Pt1, z1, c21, cth1, s1,
-        V0, Pn0, Pt0, z0, c20, cth0, s0,
-        Vb, Pnb, Ptb, zb, c2b, cthb, sb,
-        zf, zs, -1, order, g, thr, theta,
+    WR, zR, uR, vR = face_state(
+        V1, z1, c21, cth1, s1, un1, ut1, b1,
+        V0, z0, c20, s0, un0, ut0,
+        Vb, zb, c2b, sb, unb, utb,
+        zf, zs, -1, order, thr, theta,
     )  # fmt: skip
     m, p, t = hll_flux(WL, uL, vL, WR, uR, vR, max(c20, c21), g)
     # an open boundary lets material out but never in: where the Riemann solution
@@ -124,57 +177,25 @@ def _face_values(
     return m, left, right, t
 
 
-def _face_fluxes(
-    V,
-    PX,
-    PY,
-    z,
-    c2,
-    cth,
-    st,
-    zfx,
-    zfy,
-    lo,
-    hi,
-    order,
-    g,
-    thr,
-    theta,
-    XM,
-    XPL,
-    XPR,
-    XT,
-    YM,
-    YPL,
-    YPR,
-    YT,
-):
-    """Pass 1: fluxes of all faces of the active cells."""
-    NY = V.shape[0]
-    for j in prange(1, NY - 1):
-        if lo[j] >= hi[j]:
-            continue
-        for i in range(lo[j] - 1, hi[j]):
-            m, pl, pr, t = _face(
-                V, PX, PY, z, c2, cth, st, zfx[j, i], j, i, j, i + 1, 0, 1, order, g, thr, theta
-            )
-            XM[j, i] = m
-            XPL[j, i] = pl
-            XPR[j, i] = pr
-            XT[j, i] = t
-    for j in prange(1, NY - 2):
-        a, b = _row_union(lo, hi, j, j + 1)
-        for i in range(a, b):
-            m, pl, pr, t = _face(
-                V, PY, PX, z, c2, cth, st, zfy[j, i], j, i, j + 1, i, 1, 0, order, g, thr, theta
-            )
-            YM[j, i] = m
-            YPL[j, i] = pl
-            YPR[j, i] = pr
-            YT[j, i] = t
+@njit(cache=True, inline="always", error_model="numpy")
+def _face(V, z, c2, cth, st, UN, UT, B, zf, j0, i0, j1, i1, dj, di, order, g, thr, theta):
+    """Fluxes of the face between cells ``(j0, i0)`` and ``(j1, i1)`` (``UN`` normal)."""
+    return face_values(
+        _cell(V, z, c2, cth, st, UN, UT, B, j0 - dj, i0 - di),
+        _cell(V, z, c2, cth, st, UN, UT, B, j0, i0),
+        _cell(V, z, c2, cth, st, UN, UT, B, j1, i1),
+        _cell(V, z, c2, cth, st, UN, UT, B, j1 + dj, i1 + di),
+        zf, order, g, thr, theta,
+    )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
+def _cell(V, z, c2, cth, st, UN, UT, B, j, i):
+    """The scalars of cell ``(j, i)`` that a face needs (``UN`` normal to the face)."""
+    return V[j, i], z[j, i], c2[j, i], cth[j, i], st[j, i], UN[j, i], UT[j, i], B[j, i]
+
+
+@njit(cache=True, error_model="numpy")
 def _row_union(lo, hi, j0, j1):
     if lo[j0] >= hi[j0]:
         return lo[j1], hi[j1]
@@ -183,41 +204,34 @@ def _row_union(lo, hi, j0, j1):
     return min(lo[j0], lo[j1]), max(hi[j0], hi[j1])
 
 
-def _momentum_update(
-    V,
-    PX,
-    PY,
-    cth,
-    gx,
-    gy,
-    st,
-    lo,
-    hi,
-    dt,
-    dx,
-    dy,
-    thr,
-    kind,
-    params,
-    XM,
-    XPL,
-    XPR,
-    XT,
-    YM,
-    YPL,
-    YPR,
-    YT,
-    PX1,
-    PY1,
-    held,
-    heun_final,
-    Vb,
-    PXb,
-    PYb,
-    DPX,
-    DPY,
-):
-    """Pass 2: momentum from the fluxes, basal resistance, and the held flags.
+@njit(cache=True, error_model="numpy")
+def split_rows(lo, hi, j0, j1, parts, chunks):
+    """Row boundaries of ``parts`` chunks of ``j0 <= j < j1`` with equal active cells.
+
+    ``chunks`` (length ``parts + 1``) receives them; empty chunks are allowed.
+    """
+    total = 0
+    for j in range(j0, j1):
+        total += max(0, hi[j] - lo[j])
+    chunks[0] = j0
+    c = 1
+    seen = 0
+    for j in range(j0, j1):
+        seen += max(0, hi[j] - lo[j])
+        while c < parts and seen * parts >= c * total:
+            chunks[c] = j + 1
+            c += 1
+    while c <= parts:
+        chunks[c] = j1
+        c += 1
+
+
+def _sweep(
+    V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
+    lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
+    XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
+):  # fmt: skip
+    """Pass 2: faces and momentum, rows ``chunks[c] <= j < chunks[c + 1]`` per chunk.
 
     A single stage (first order, or the first Heun stage) stores its explicit
     increment in ``DPX, DPY`` and integrates the friction from the stage's start.
@@ -225,48 +239,121 @@ def _momentum_update(
     ``P_n + (ΔP₁ + ΔP₂)/2`` from the step's start ``(Vb, PXb, PYb)`` and integrates the
     friction once over the whole step from ``P_n``, so that friction transients keep
     the accuracy of the first-order update instead of being averaged twice.
+    ``buffers[c]`` holds the chunk's y faces below the current row (mass flux, and
+    normal and tangential momentum fluxes seen by the upper cell).
     """
-    NY = V.shape[0]
     # the parameters as scalars (a tuple): no reference counting of an array per call
     pt = (params[0], params[1], params[2], params[3], params[4], params[5], params[6], params[7])
-    for j in prange(1, NY - 1):
-        for i in range(lo[j], hi[j]):
-            if st[j, i] != CORE:
+    rdx, rdy = 1.0 / dx, 1.0 / dy
+    for c in prange(chunks.size - 1):
+        j0, j1 = chunks[c], chunks[c + 1]
+        if j0 >= j1:
+            continue
+        bm, bp, bt = buffers[c, 0], buffers[c, 1], buffers[c, 2]
+        a, b = _row_union(lo, hi, j0 - 1, j0)
+        for i in range(a, b):
+            m, _, pr, t = _face(
+                V, z, c2, cth, st, UY, UX, BY, zfy[j0 - 1, i],
+                j0 - 1, i, j0, i, 1, 0, order, g, thr, theta,
+            )  # fmt: skip
+            bm[i], bp[i], bt[i] = m, pr, t
+        for j in range(j0, j1):
+            a, b = _row_union(lo, hi, j, j + 1)
+            la, lb = lo[j], hi[j]
+            if la >= lb:
+                la, lb = b, b
+            # y faces above the row that only the next row needs
+            for i in range(a, min(b, la)):
+                m, _, pr, t = _face(
+                    V, z, c2, cth, st, UY, UX, BY, zfy[j, i],
+                    j, i, j + 1, i, 1, 0, order, g, thr, theta,
+                )  # fmt: skip
+                YM[j, i] = m
+                bm[i], bp[i], bt[i] = m, pr, t
+            for i in range(max(a, lb), b):
+                m, _, pr, t = _face(
+                    V, z, c2, cth, st, UY, UX, BY, zfy[j, i],
+                    j, i, j + 1, i, 1, 0, order, g, thr, theta,
+                )  # fmt: skip
+                YM[j, i] = m
+                bm[i], bp[i], bt[i] = m, pr, t
+            if la >= lb:
                 continue
-            vs = V[j, i] - dt * ((XM[j, i] - XM[j, i - 1]) / dx + (YM[j, i] - YM[j - 1, i]) / dy)
-            dpx = -dt * ((XPL[j, i] - XPR[j, i - 1]) / dx + (YT[j, i] - YT[j - 1, i]) / dy)
-            dpy = -dt * ((YPL[j, i] - YPR[j - 1, i]) / dy + (XT[j, i] - XT[j, i - 1]) / dx)
-            # Depth for friction and the film rule: the tentative new volume, except for a
-            # cell at rest, which keeps its volume if it stays held, so that the decision to
-            # hold it cannot depend on dt through fluxes the lock will cancel.
-            if heun_final:
-                px0, py0 = PXb[j, i], PYb[j, i]
-                resting = px0 == 0.0 and py0 == 0.0 and Vb[j, i] > 0.0
-                v_est = Vb[j, i] if resting else 0.5 * (Vb[j, i] + vs)
-                px = px0 + 0.5 * (DPX[j, i] + dpx)
-                py = py0 + 0.5 * (DPY[j, i] + dpy)
-            else:
-                px0, py0 = PX[j, i], PY[j, i]
-                resting = px0 == 0.0 and py0 == 0.0 and V[j, i] > 0.0
-                v_est = V[j, i] if resting else vs
-                px = px0 + dpx
-                py = py0 + dpy
-                DPX[j, i] = dpx
-                DPY[j, i] = dpy
-            if v_est * cth[j, i] < thr:
-                px = 0.0
-                py = 0.0
-            else:
-                px, py = apply_friction(
-                    v_est, px0, py0, px, py, cth[j, i], gx[j, i], gy[j, i], dt, kind, pt
-                )
-            PX1[j, i] = px
-            PY1[j, i] = py
-            at_rest = PX[j, i] == 0.0 and PY[j, i] == 0.0 and px == 0.0 and py == 0.0
-            held[j, i] = 1 if at_rest else 0
+            # the x stencil rolls along the row: cells i - 1, i, i + 1 are kept and only
+            # i + 2 is loaded per face
+            ca = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 2)
+            c0 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 1)
+            c1 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la)
+            cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, la + 1)
+            xm0, _, xpr0, xt0 = face_values(ca, c0, c1, cb, zfx[j, la - 1], order, g, thr, theta)
+            XM[j, la - 1] = xm0
+            for i in range(la, lb):
+                ca, c0, c1 = c0, c1, cb
+                cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, i + 2)
+                xm, xpl, xpr, xt = face_values(ca, c0, c1, cb, zfx[j, i], order, g, thr, theta)
+                ym, ypl, ypr, yt = _face(
+                    V, z, c2, cth, st, UY, UX, BY, zfy[j, i],
+                    j, i, j + 1, i, 1, 0, order, g, thr, theta,
+                )  # fmt: skip
+                XM[j, i] = xm
+                YM[j, i] = ym
+                if st[j, i] == CORE:
+                    _momentum(
+                        V, PX, PY, cth, gx, gy, j, i, dt, rdx, rdy, thr, kind, pt,
+                        xm - xm0, ym - bm[i], xpl - xpr0, yt - bt[i], ypl - bp[i], xt - xt0,
+                        PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
+                    )  # fmt: skip
+                bm[i], bp[i], bt[i] = ym, ypr, yt
+                xm0, xpr0, xt0 = xm, xpr, xt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
+def _momentum(
+    V, PX, PY, cth, gx, gy, j, i, dt, rdx, rdy, thr, kind, pt,
+    dmx, dmy, dnx, dty, dny, dtx,
+    PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
+):  # fmt: skip
+    """Momentum of cell ``(j, i)`` from its flux differences, with basal resistance.
+
+    ``dmx, dmy`` are the differences (right minus left face) of the mass fluxes along x
+    and y, ``dnx, dty`` those of the x momentum through x and y faces, ``dny, dtx`` those
+    of the y momentum through y and x faces.
+    """
+    vs = V[j, i] - dt * (dmx * rdx + dmy * rdy)
+    dpx = -dt * (dnx * rdx + dty * rdy)
+    dpy = -dt * (dny * rdy + dtx * rdx)
+    # Depth for friction and the film rule: the tentative new volume, except for a
+    # cell at rest, which keeps its volume if it stays held, so that the decision to
+    # hold it cannot depend on dt through fluxes the lock will cancel.
+    if heun_final:
+        px0, py0 = PXb[j, i], PYb[j, i]
+        resting = px0 == 0.0 and py0 == 0.0 and Vb[j, i] > 0.0
+        v_est = Vb[j, i] if resting else 0.5 * (Vb[j, i] + vs)
+        px = px0 + 0.5 * (DPX[j, i] + dpx)
+        py = py0 + 0.5 * (DPY[j, i] + dpy)
+    else:
+        px0, py0 = PX[j, i], PY[j, i]
+        resting = px0 == 0.0 and py0 == 0.0 and V[j, i] > 0.0
+        v_est = V[j, i] if resting else vs
+        px = px0 + dpx
+        py = py0 + dpy
+        DPX[j, i] = dpx
+        DPY[j, i] = dpy
+    if v_est * cth[j, i] < thr:
+        px = 0.0
+        py = 0.0
+    elif kind != FRICTIONLESS:
+        px, py = apply_friction(
+            v_est, px0, py0, px, py, cth[j, i], gx[j, i], gy[j, i], dt, kind, pt
+        )
+    PX1[j, i] = px
+    PY1[j, i] = py
+    at_rest = PX[j, i] == 0.0 and PY[j, i] == 0.0 and px == 0.0 and py == 0.0
+    held[j, i] = 1 if at_rest else 0
+
+
+# -- passes 3 and 4: mass ---------------------------------------------------------------
+@njit(cache=True, inline="always", error_model="numpy")
 def _open(held, a, j, i):
     """Whether the face to neighbour ``(j, i)`` carries mass (not both sides held)."""
     return not (a == 1 and held[j, i] == 1)
@@ -297,7 +384,10 @@ def _outflow_factors(V, st, lo, hi, dt, dx, dy, XM, YM, held, fac):
             fac[j, i] = 1.0 if out <= V[j, i] else V[j, i] / out
 
 
-def _mass_update(V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow):
+def _mass_update(
+    V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
+    final, heun_final, Vb, c2, gx, gy, g, rows, ra, rb,
+):  # fmt: skip
     """Pass 4: new volumes; films below the threshold keep their mass but no momentum.
 
     Where the outflow limiter cut a face of the cell (``fac < 1`` on its donor side),
@@ -305,71 +395,139 @@ def _mass_update(V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1
     volume that actually arrived, keeping the velocity of pass 2, so that a cell next
     to a draining one does not receive momentum without the mass that carries it.
     ``outflow[j]`` receives the volume (m³) that left row ``j`` through open boundaries.
+
+    The ``final`` stage of a step (with Heun's average ``(Vb + V1)/2`` if
+    ``heun_final``) also measures the new state per row into ``rows`` (CFL rate,
+    kinetic energy, top speed and its column, moving cells, first non-finite column)
+    and the occupied columns ``ra[j]:rb[j]`` (``V1 > 0``).
     """
     NY = V.shape[0]
-    for j in prange(1, NY - 1):
+    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r = rows
+    rdx, rdy = 1.0 / dx, 1.0 / dy
+    for j in prange(NY):
         leaving = 0.0
+        lam = 0.0
+        ke = 0.0
+        top = 0.0
+        arg = -1
+        moving = 0
+        bad = -1
+        first, last = hi[j], lo[j]
         for i in range(lo[j], hi[j]):
             if st[j, i] != CORE:
+                if final and V1[j, i] > 0.0:
+                    first = min(first, i)
+                    last = i + 1
                 continue
             a = held[j, i]
             net = 0.0
             full = 0.0
             cut = False
             f = XM[j, i]
-            full -= f / dx
+            full -= f * rdx
             if f != 0.0 and _open(held, a, j, i + 1):
                 k = fac[j, i] if f > 0.0 else fac[j, i + 1]
                 cut = cut or k < 1.0
                 f *= k
-                net -= f / dx
+                net -= f * rdx
                 if st[j, i + 1] == OPEN:
                     leaving += f * dt * dy
             f = XM[j, i - 1]
-            full += f / dx
+            full += f * rdx
             if f != 0.0 and _open(held, a, j, i - 1):
                 k = fac[j, i - 1] if f > 0.0 else fac[j, i]
                 cut = cut or k < 1.0
                 f *= k
-                net += f / dx
+                net += f * rdx
                 if st[j, i - 1] == OPEN:
                     leaving -= f * dt * dy
             f = YM[j, i]
-            full -= f / dy
+            full -= f * rdy
             if f != 0.0 and _open(held, a, j + 1, i):
                 k = fac[j, i] if f > 0.0 else fac[j + 1, i]
                 cut = cut or k < 1.0
                 f *= k
-                net -= f / dy
+                net -= f * rdy
                 if st[j + 1, i] == OPEN:
                     leaving += f * dt * dx
             f = YM[j - 1, i]
-            full += f / dy
+            full += f * rdy
             if f != 0.0 and _open(held, a, j - 1, i):
                 k = fac[j - 1, i] if f > 0.0 else fac[j, i]
                 cut = cut or k < 1.0
                 f *= k
-                net += f / dy
+                net += f * rdy
                 if st[j - 1, i] == OPEN:
                     leaving -= f * dt * dx
             v = V[j, i] + dt * net
             if v < 0.0:
                 v = 0.0
-            V1[j, i] = v
+            px = PX1[j, i]
+            py = PY1[j, i]
             if v * cth[j, i] < thr:
-                PX1[j, i] = 0.0
-                PY1[j, i] = 0.0
+                px = 0.0
+                py = 0.0
             elif cut:
                 tentative = V[j, i] + dt * full
                 scale = v / tentative if tentative > v else 1.0
                 if tentative <= 0.0:
                     scale = 0.0
-                PX1[j, i] *= scale
-                PY1[j, i] *= scale
+                px *= scale
+                py *= scale
+            if heun_final:
+                v = 0.5 * (Vb[j, i] + v)
+                if v * cth[j, i] < thr:
+                    px = 0.0
+                    py = 0.0
+            V1[j, i] = v
+            PX1[j, i] = px
+            PY1[j, i] = py
+            if not final:
+                continue
+            if not (math.isfinite(v) and math.isfinite(px) and math.isfinite(py)):
+                if bad < 0:
+                    bad = i
+                continue
+            if v <= 0.0:
+                continue
+            first = min(first, i)
+            last = i + 1
+            ux = px / v
+            uy = py / v
+            w = math.sqrt(g * c2[j, i] * c2[j, i] * v)
+            lam = max(lam, (abs(ux) + w) * rdx + (abs(uy) + w) * rdy)
+            if px != 0.0 or py != 0.0:
+                moving += 1
+                uz = gx[j, i] * ux + gy[j, i] * uy
+                w = math.sqrt(ux * ux + uy * uy + uz * uz)
+                ke += 0.5 * v * w * w
+                if w > top:
+                    top = w
+                    arg = i
         outflow[j] = leaving
+        if final:
+            lam_r[j] = lam
+            ke_r[j] = ke
+            sp_r[j] = top
+            arg_r[j] = arg
+            mov_r[j] = moving
+            bad_r[j] = bad
+            ra[j] = first
+            rb[j] = last
 
 
-face_fluxes, face_fluxes_serial = parallel_and_serial(_face_fluxes)
-momentum_update, momentum_update_serial = parallel_and_serial(_momentum_update)
+@njit(cache=True, inline="always", error_model="numpy")
+def bed_speed(V, PX, PY, gx, gy):
+    """Speed along the bed from the map-projected momentum."""
+    if V <= 0.0:
+        return 0.0
+    ux = PX / V
+    uy = PY / V
+    uz = gx * ux + gy * uy
+    return math.sqrt(ux * ux + uy * uy + uz * uz)
+
+
+prepare, prepare_serial = parallel_and_serial(_prepare)
+sweep, sweep_serial = parallel_and_serial(_sweep)
 outflow_factors, outflow_factors_serial = parallel_and_serial(_outflow_factors)
 mass_update, mass_update_serial = parallel_and_serial(_mass_update)

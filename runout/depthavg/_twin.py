@@ -25,4 +25,7 @@ def parallel_and_serial(func):
     twin.__qualname__ = func.__qualname__ + "_serial"
     twin.__doc__ = func.__doc__
     twin.__module__ = func.__module__
-    return njit(cache=True, parallel=True)(func), njit(cache=True)(twin)
+    return (
+        njit(cache=True, parallel=True, error_model="numpy")(func),
+        njit(cache=True, error_model="numpy")(twin),
+    )

@@ -250,11 +250,13 @@ class DepthAveragedFlow(Component):
         self._state = tuple(np.zeros(shape) for _ in range(3))
         self._stage1 = tuple(np.zeros(shape) for _ in range(3))
         self._stage2 = tuple(np.zeros(shape) for _ in range(3))
-        self._faces = tuple(np.zeros((NY, NX - 1)) for _ in range(4)) + tuple(
-            np.zeros((NY - 1, NX)) for _ in range(4)
-        )
+        self._faces = (np.zeros((NY, NX - 1)), np.zeros((NY - 1, NX)))  # mass fluxes
         held = np.ones(shape, dtype=np.uint8)
-        self._work = (held, np.ones(shape), np.zeros(NY), np.zeros(shape), np.zeros(shape))
+        # held flags, outflow factors, row outflow, Heun increments, cell velocities and
+        # hydrostatic weights (x, y)
+        increments_velocities = (np.zeros(shape) for _ in range(4))
+        weights = (np.ones(shape), np.ones(shape))
+        self._work = (held, np.ones(shape), np.zeros(NY), *increments_velocities, *weights)
         self._rows = (
             np.zeros(NY),
             np.zeros(NY),
@@ -686,11 +688,13 @@ class DepthAveragedFlow(Component):
                 float(self.order),
                 float(self.order),
                 self.stop_energy_fraction,
+                0.0,  # threads, set below
             ]
         )
         previous = numba.get_num_threads()
         if self.threads is not None:
             numba.set_num_threads(min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
+        settings[-1] = numba.get_num_threads()
         try:
             while True:
                 t, steps, status = drv.advance(
