@@ -51,7 +51,7 @@ FROUDE_FAST = 0.75
 """Above this Froude number a cell is reconstructed bed-parallel only."""
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def minmod3(a, b, theta):
     """Generalised minmod limiter of the one-sided differences ``a`` and ``b``."""
     if a * b <= 0.0:
@@ -62,7 +62,7 @@ def minmod3(a, b, theta):
     return max(theta * a, c, theta * b)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def cell_velocity(V, P, cth, thr):
     """Velocity ``P/V`` of a cell, zero for films thinner than ``thr`` (bed-normal)."""
     if V * cth < thr or V <= 0.0:
@@ -70,12 +70,12 @@ def cell_velocity(V, P, cth, thr):
     return P / V
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _limited(q, qm, qp, theta):
     return minmod3(q - qm, qp - q, theta)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def bed_at_face(zc, sc, zm, sm, zp, sp, side):
     """Bed of a cell at its face on ``side`` (±1): linear, minmod-limited.
 
@@ -94,7 +94,7 @@ def bed_at_face(zc, sc, zm, sm, zp, sp, side):
     return zc + 0.5 * side * _limited(zc, zm, zp, 1.0)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _neighbour_surface(Wn, zn, sn, zc, Wc, eta):
     """Bed, depth and surface of a neighbour as the cell sees them.
 
@@ -106,7 +106,7 @@ def _neighbour_surface(Wn, zn, sn, zc, Wc, eta):
     return zn, Wn, (zn + Wn if Wn > 0.0 else min(zn, eta))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def hydrostatic_weight(Vc, zc, c2c, sc, speed2, Vm, zm, c2m, sm, Vp, zp, c2p, sp, g):
     """Weight ``β`` of the hydrostatic form of a cell along one axis.
 

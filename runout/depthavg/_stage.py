@@ -102,6 +102,35 @@ def _prepare(V, PX, PY, z, c2, cth, st, lo, hi, g, thr, copy, V1, PX1, PY1, UX, 
 
 # -- pass 2: faces and momentum --------------------------------------------------------
 @njit(cache=True, error_model="numpy")
+def _wall_face(A, C0, C1, B, zf, order, g, thr, theta):
+    """:func:`face_values` of a face with a closed cell on one side (a wall).
+
+    Kept out of line: walls are few, and the hot path inlines only the open case.
+    """
+    Va, za, c2a, _, sa, una, uta, _ = A
+    V0, z0, c20, cth0, s0, un0, ut0, b0 = C0
+    V1, z1, c21, cth1, s1, un1, ut1, b1 = C1
+    Vb, zb, c2b, _, sb, unb, utb, _ = B
+    if s1 == CLOSED:
+        W, ze, un, _ = face_state(
+            V0, z0, c20, cth0, s0, un0, ut0, b0,
+            Va, za, c2a, sa, una, uta,
+            V1, z1, c21, s1, un1, ut1,
+            zf, zf, 1, order, thr, theta,
+        )  # fmt: skip
+        _, p, _ = wall_flux(W, un, c20, g, True)
+        return 0.0, p + 0.5 * g * (W + c20 * V0) * (ze - z0), 0.0, 0.0
+    W, ze, un, _ = face_state(
+        V1, z1, c21, cth1, s1, un1, ut1, b1,
+        V0, z0, c20, s0, un0, ut0,
+        Vb, zb, c2b, sb, unb, utb,
+        zf, zf, -1, order, thr, theta,
+    )  # fmt: skip
+    _, p, _ = wall_flux(W, un, c21, g, False)
+    return 0.0, 0.0, p + 0.5 * g * (W + c21 * V1) * (ze - z1), 0.0
+
+
+@njit(cache=True, error_model="numpy")
 def face_values(A, C0, C1, B, zf, order, g, thr, theta):
     """Fluxes of the face between cells 0 (left) and 1 (right).
 
@@ -121,24 +150,8 @@ def face_values(A, C0, C1, B, zf, order, g, thr, theta):
     # cell per step across the map, far ahead of any front, and keep it active
     if V0 * cth0 < thr and V1 * cth1 < thr:
         return 0.0, 0.0, 0.0, 0.0
-    if s1 == CLOSED:
-        W, ze, un, _ = face_state(
-            V0, z0, c20, cth0, s0, un0, ut0, b0,
-            Va, za, c2a, sa, una, uta,
-            V1, z1, c21, s1, un1, ut1,
-            zf, zf, 1, order, thr, theta,
-        )  # fmt: skip
-        _, p, _ = wall_flux(W, un, c20, g, True)
-        return 0.0, p + 0.5 * g * (W + c20 * V0) * (ze - z0), 0.0, 0.0
-    if s0 == CLOSED:
-        W, ze, un, _ = face_state(
-            V1, z1, c21, cth1, s1, un1, ut1, b1,
-            V0, z0, c20, s0, un0, ut0,
-            Vb, zb, c2b, sb, unb, utb,
-            zf, zf, -1, order, thr, theta,
-        )  # fmt: skip
-        _, p, _ = wall_flux(W, un, c21, g, False)
-        return 0.0, 0.0, p + 0.5 * g * (W + c21 * V1) * (ze - z1), 0.0
+    if s1 == CLOSED or s0 == CLOSED:
+        return _wall_face(A, C0, C1, B, zf, order, g, thr, theta)
     zs = max(bed_at_face(z0, s0, za, sa, z1, s1, 1), bed_at_face(z1, s1, z0, s0, zb, sb, -1))
     # A shoreline: a dry cell whose bed is above the wet cell's surface. The face bed is
     # raised to that surface, so that the wet side shows no depth there and a lake at
@@ -193,6 +206,19 @@ def _face(V, z, c2, cth, st, UN, UT, B, zf, j0, i0, j1, i1, dj, di, order, g, th
 def _cell(V, z, c2, cth, st, UN, UT, B, j, i):
     """The scalars of cell ``(j, i)`` that a face needs (``UN`` normal to the face)."""
     return V[j, i], z[j, i], c2[j, i], cth[j, i], st[j, i], UN[j, i], UT[j, i], B[j, i]
+
+
+@njit(cache=True, error_model="numpy")
+def _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, b, order, g, thr, theta,
+             bm, bp, bt, store):  # fmt: skip
+    """Y faces ``j|j + 1`` of columns ``a <= i < b`` into the row buffers (and ``YM``)."""
+    for i in range(a, b):
+        m, _, pr, t = _face(
+            V, z, c2, cth, st, UY, UX, BY, zfy[j, i], j, i, j + 1, i, 1, 0, order, g, thr, theta
+        )
+        bm[i], bp[i], bt[i] = m, pr, t
+        if store:
+            YM[j, i] = m
 
 
 @njit(cache=True, error_model="numpy")
@@ -251,51 +277,39 @@ def _sweep(
             continue
         bm, bp, bt = buffers[c, 0], buffers[c, 1], buffers[c, 2]
         a, b = _row_union(lo, hi, j0 - 1, j0)
-        for i in range(a, b):
-            m, _, pr, t = _face(
-                V, z, c2, cth, st, UY, UX, BY, zfy[j0 - 1, i],
-                j0 - 1, i, j0, i, 1, 0, order, g, thr, theta,
-            )  # fmt: skip
-            bm[i], bp[i], bt[i] = m, pr, t
+        # the faces below the chunk (their mass fluxes belong to the chunk below)
+        _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j0 - 1, a, b, order, g, thr, theta,
+                 bm, bp, bt, False)  # fmt: skip
         for j in range(j0, j1):
             a, b = _row_union(lo, hi, j, j + 1)
             la, lb = lo[j], hi[j]
             if la >= lb:
                 la, lb = b, b
             # y faces above the row that only the next row needs
-            for i in range(a, min(b, la)):
-                m, _, pr, t = _face(
-                    V, z, c2, cth, st, UY, UX, BY, zfy[j, i],
-                    j, i, j + 1, i, 1, 0, order, g, thr, theta,
-                )  # fmt: skip
-                YM[j, i] = m
-                bm[i], bp[i], bt[i] = m, pr, t
-            for i in range(max(a, lb), b):
-                m, _, pr, t = _face(
-                    V, z, c2, cth, st, UY, UX, BY, zfy[j, i],
-                    j, i, j + 1, i, 1, 0, order, g, thr, theta,
-                )  # fmt: skip
-                YM[j, i] = m
-                bm[i], bp[i], bt[i] = m, pr, t
+            _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, min(b, la), order, g, thr,
+                     theta, bm, bp, bt, True)  # fmt: skip
+            _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, max(a, lb), b, order, g, thr,
+                     theta, bm, bp, bt, True)  # fmt: skip
             if la >= lb:
                 continue
             # the x stencil rolls along the row: cells i - 1, i, i + 1 are kept and only
-            # i + 2 is loaded per face
-            ca = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 2)
-            c0 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 1)
-            c1 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la)
-            cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, la + 1)
-            xm0, _, xpr0, xt0 = face_values(ca, c0, c1, cb, zfx[j, la - 1], order, g, thr, theta)
-            XM[j, la - 1] = xm0
-            for i in range(la, lb):
+            # i + 2 is loaded per face (i|i + 1); the first face, la - 1|la, updates no cell
+            c0 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 2)
+            c1 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 1)
+            cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, la)
+            xm0, xpr0, xt0 = 0.0, 0.0, 0.0
+            for i in range(la - 1, lb):
                 ca, c0, c1 = c0, c1, cb
                 cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, i + 2)
                 xm, xpl, xpr, xt = face_values(ca, c0, c1, cb, zfx[j, i], order, g, thr, theta)
+                XM[j, i] = xm
+                if i < la:
+                    xm0, xpr0, xt0 = xm, xpr, xt
+                    continue
                 ym, ypl, ypr, yt = _face(
                     V, z, c2, cth, st, UY, UX, BY, zfy[j, i],
                     j, i, j + 1, i, 1, 0, order, g, thr, theta,
                 )  # fmt: skip
-                XM[j, i] = xm
                 YM[j, i] = ym
                 if st[j, i] == CORE:
                     _momentum(
