@@ -472,12 +472,17 @@ def _stage(
     final,
     parallel,
     parts,
+    peaks,
+    t,
+    rho,
+    arrival,
 ):
     """One stage ``dst = src + dt L(src)`` with friction; returns the volume to open boundaries.
 
     ``base`` is the state at the start of the step (used by the final Heun stage). The
     ``final`` stage of a step measures the new state into ``rows`` and the occupied
-    columns into ``active``. ``parts`` is the number of row chunks (threads).
+    columns into ``active``. ``parts`` is the number of row chunks (threads). The first
+    stage records the peaks of its source, the accepted state at time ``t``.
     """
     V, PX, PY = src
     V1, PX1, PY1 = dst
@@ -486,12 +491,18 @@ def _stage(
     held, fac, outflow, DPX, DPY, UX, UY, BX, BY = work
     lo, hi, ra, rb, bounds = active
     fill_ghosts(V, PX, PY, ghosts)
+    record = not heun_final  # the first stage's source is the accepted state at time t
+    hmax, smax, pmax, tarr = peaks
     if parallel:
-        prepare(V, PX, PY, z, c2, cth, st, lo, hi, g, thr, True, V1, PX1, PY1, UX, UY, BX, BY)
+        prepare(
+            V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, g, thr, True, V1, PX1, PY1,
+            UX, UY, BX, BY, record, t, rho, arrival, hmax, smax, pmax, tarr,
+        )  # fmt: skip
     else:
         prepare_serial(
-            V, PX, PY, z, c2, cth, st, lo, hi, g, thr, True, V1, PX1, PY1, UX, UY, BX, BY
-        )
+            V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, g, thr, True, V1, PX1, PY1,
+            UX, UY, BX, BY, record, t, rho, arrival, hmax, smax, pmax, tarr,
+        )  # fmt: skip
     chunks = np.empty(parts + 1, dtype=np.int64)
     split_rows(lo, hi, bounds[0], bounds[1], parts, chunks)
     buffers = np.zeros((parts, 3, V.shape[1]))
@@ -516,12 +527,14 @@ def _stage(
     if parallel:
         mass_update(
             V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
-            final, heun_final, base[0], c2, gx, gy, g, rows, ra, rb,
+            final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
+            rows[4], rows[5], ra, rb,
         )  # fmt: skip
     else:
         mass_update_serial(
             V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
-            final, heun_final, base[0], c2, gx, gy, g, rows, ra, rb,
+            final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
+            rows[4], rows[5], ra, rb,
         )  # fmt: skip
     return outflow.sum()
 
@@ -583,6 +596,7 @@ def advance(
     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r = rows
     cell_area = dx * dy
     steps = 0
+    status = -1
     while t < t_stop and steps < max_steps:
         lam = acc[ACC_LAMBDA]
         if fixed_dt > 0.0:
@@ -601,12 +615,14 @@ def advance(
         out = _stage(
             state, stage1, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
             order, g, thr, theta, kind, params, False, order == 1, par, parts,
+            peaks, t, rho, arrival,
         )  # fmt: skip
         new = stage1
         if order == 2:
             out2 = _stage(
                 stage1, stage2, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
                 order, g, thr, theta, kind, params, True, True, par, parts,
+                peaks, t, rho, arrival,
             )  # fmt: skip
             out = 0.5 * (out + out2)
             new = stage2
@@ -614,14 +630,18 @@ def advance(
             if bad_r[j] >= 0:
                 where[0] = j
                 where[1] = bad_r[j]
-                return t, steps, NON_FINITE
+                status = NON_FINITE
+                break
+        if status >= 0:
+            break
         ke = ke_r.sum() * cell_area
         if ke > energy_budget + g * acc[ACC_ENERGY_IN]:
             j = int(np.argmax(sp_r))
             where[0] = j
             where[1] = arg_r[j]
             acc[ACC_KINETIC] = ke
-            return t, steps, ENERGY_GROWTH
+            status = ENERGY_GROWTH
+            break
         # the step is accepted
         acc[ACC_COURANT] = max(acc[ACC_COURANT], dt * lam)
         copy_active(new, state, lo, hi, 0, par)
@@ -640,44 +660,6 @@ def advance(
                 cell_geometry(z, st, dx, dy, c2, cth, gx, gy, j0, j1)
         t += dt
         steps += 1
-        if par:
-            record_peaks(
-                state[0],
-                state[1],
-                state[2],
-                cth,
-                gx,
-                gy,
-                st,
-                lo,
-                hi,
-                t,
-                rho,
-                arrival,
-                peaks[0],
-                peaks[1],
-                peaks[2],
-                peaks[3],
-            )
-        else:
-            record_peaks_serial(
-                state[0],
-                state[1],
-                state[2],
-                cth,
-                gx,
-                gy,
-                st,
-                lo,
-                hi,
-                t,
-                rho,
-                arrival,
-                peaks[0],
-                peaks[1],
-                peaks[2],
-                peaks[3],
-            )
         update_active(state[0], lo, hi, halo, ra, rb, bounds, inflow, par, False)
         acc[ACC_LAMBDA] = max(lam_r.max(), inflow_rate(state, c2, inflow, g, dx, dy))
         acc[ACC_KINETIC] = ke
@@ -695,5 +677,16 @@ def advance(
                 or (acc[ACC_PEAK_SPEED] > 2.0 * rest_speed and top < rest_speed)
                 or (stop_fraction > 0.0 and ke < stop_fraction * acc[ACC_PEAK_KINETIC])
             ):
-                return t, steps, AT_REST
-    return t, steps, REACHED if t >= t_stop else BUDGET
+                status = AT_REST
+                break
+    # the peaks of the last accepted state (each step records its starting state)
+    par = bounds[6] >= PARALLEL_MIN_CELLS
+    if par:
+        record_peaks(state[0], state[1], state[2], cth, gx, gy, st, lo, hi, t, rho, arrival,
+                     peaks[0], peaks[1], peaks[2], peaks[3])  # fmt: skip
+    else:
+        record_peaks_serial(state[0], state[1], state[2], cth, gx, gy, st, lo, hi, t, rho,
+                            arrival, peaks[0], peaks[1], peaks[2], peaks[3])  # fmt: skip
+    if status < 0:
+        status = REACHED if t >= t_stop else BUDGET
+    return t, steps, status

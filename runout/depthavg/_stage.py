@@ -58,24 +58,43 @@ def window(lo, hi, j, pad, NX):
     return max(0, a - pad), min(NX, b + pad)
 
 
-def _prepare(V, PX, PY, z, c2, cth, st, lo, hi, g, thr, copy, V1, PX1, PY1, UX, UY, BX, BY):
+def _prepare(
+    V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, g, thr, copy, V1, PX1, PY1, UX, UY, BX, BY,
+    record, t, rho, arrival, hmax, smax, pmax, tarr,
+):  # fmt: skip
     """Pass 1: ``dst = src`` (if ``copy``), velocities and hydrostatic weights.
 
-    Over the active window widened by two cells (the second-order stencil).
+    Over the active window widened by two cells (the second-order stencil). With
+    ``record`` the source state (the accepted state at time ``t``) also updates the
+    peak fields: peak thickness everywhere; peak speed, pressure ``ρv²`` and first
+    arrival where ``h >= arrival``.
     """
     NY, NX = V.shape
     for j in prange(NY):
         a, b = window(lo, hi, j, 2, NX)
         for i in range(a, b):
             v = V[j, i]
+            px = PX[j, i]
+            py = PY[j, i]
             if copy:
                 V1[j, i] = v
-                PX1[j, i] = PX[j, i]
-                PY1[j, i] = PY[j, i]
-            ux = cell_velocity(v, PX[j, i], cth[j, i], thr)
-            uy = cell_velocity(v, PY[j, i], cth[j, i], thr)
-            UX[j, i] = ux
-            UY[j, i] = uy
+                PX1[j, i] = px
+                PY1[j, i] = py
+            UX[j, i] = cell_velocity(v, px, cth[j, i], thr)
+            UY[j, i] = cell_velocity(v, py, cth[j, i], thr)
+            if not record or v <= 0.0 or st[j, i] != CORE:
+                continue
+            h = v * cth[j, i]
+            if h > hmax[j, i]:
+                hmax[j, i] = h
+            if h < arrival:  # films: no speed, pressure or arrival worth mapping
+                continue
+            w = bed_speed(v, px, py, gx[j, i], gy[j, i])
+            if w > smax[j, i]:
+                smax[j, i] = w
+                pmax[j, i] = rho * w * w
+            if math.isnan(tarr[j, i]):
+                tarr[j, i] = t
         if j < 1 or j > NY - 2:
             continue
         for i in range(max(a, 1), min(b, NX - 1)):
@@ -313,7 +332,7 @@ def _sweep(
                 YM[j, i] = ym
                 if st[j, i] == CORE:
                     _momentum(
-                        V, PX, PY, cth, gx, gy, j, i, dt, rdx, rdy, thr, kind, pt,
+                        V, PX, PY, cth, gx, gy, j, i, dt, rdx, rdy, thr, kind, pt, order,
                         xm - xm0, ym - bm[i], xpl - xpr0, yt - bt[i], ypl - bp[i], xt - xt0,
                         PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
                     )  # fmt: skip
@@ -323,7 +342,7 @@ def _sweep(
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _momentum(
-    V, PX, PY, cth, gx, gy, j, i, dt, rdx, rdy, thr, kind, pt,
+    V, PX, PY, cth, gx, gy, j, i, dt, rdx, rdy, thr, kind, pt, order,
     dmx, dmy, dnx, dty, dny, dtx,
     PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
 ):  # fmt: skip
@@ -351,8 +370,9 @@ def _momentum(
         v_est = V[j, i] if resting else vs
         px = px0 + dpx
         py = py0 + dpy
-        DPX[j, i] = dpx
-        DPY[j, i] = dpy
+        if order == 2:  # the final Heun stage needs this increment
+            DPX[j, i] = dpx
+            DPY[j, i] = dpy
     if v_est * cth[j, i] < thr:
         px = 0.0
         py = 0.0
@@ -400,7 +420,7 @@ def _outflow_factors(V, st, lo, hi, dt, dx, dy, XM, YM, held, fac):
 
 def _mass_update(
     V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
-    final, heun_final, Vb, c2, gx, gy, g, rows, ra, rb,
+    final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, ra, rb,
 ):  # fmt: skip
     """Pass 4: new volumes; films below the threshold keep their mass but no momentum.
 
@@ -411,12 +431,12 @@ def _mass_update(
     ``outflow[j]`` receives the volume (m³) that left row ``j`` through open boundaries.
 
     The ``final`` stage of a step (with Heun's average ``(Vb + V1)/2`` if
-    ``heun_final``) also measures the new state per row into ``rows`` (CFL rate,
+    ``heun_final``) also measures the new state per row (CFL rate,
     kinetic energy, top speed and its column, moving cells, first non-finite column)
-    and the occupied columns ``ra[j]:rb[j]`` (``V1 > 0``).
+    and the occupied columns ``ra[j]:rb[j]`` (``V1 > 0``). (Arrays, not a tuple: writes
+    through a tuple unpacked inside a Numba parfor are lost.)
     """
     NY = V.shape[0]
-    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r = rows
     rdx, rdy = 1.0 / dx, 1.0 / dy
     for j in prange(NY):
         leaving = 0.0
