@@ -62,7 +62,7 @@ def _prepare(
     V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, g, thr, copy, V1, PX1, PY1, UX, UY, BX, BY,
     record, t, rho, arrival, hmax, smax, pmax, tarr,
 ):  # fmt: skip
-    """Pass 1: ``dst = src`` (if ``copy``), velocities and hydrostatic weights.
+    """Pass 1: ``dst = src`` (if ``copy``; where pass 4 does not write), velocities and weights.
 
     Over the active window widened by two cells (the second-order stencil). With
     ``record`` the source state (the accepted state at time ``t``) also updates the
@@ -76,7 +76,9 @@ def _prepare(
             v = V[j, i]
             px = PX[j, i]
             py = PY[j, i]
-            if copy:
+            # the mass pass writes every core cell of the active columns: only the
+            # others (ghosts, walls, the margin of the window) need the copy
+            if copy and (st[j, i] != CORE or i < lo[j] or i >= hi[j]):
                 V1[j, i] = v
                 PX1[j, i] = px
                 PY1[j, i] = py
