@@ -26,6 +26,7 @@ from runout.depthavg._stage import (
     split_rows,
     sweep,
     sweep_serial,
+    window,
 )
 from runout.depthavg._twin import parallel_and_serial
 
@@ -143,13 +144,7 @@ def fill_looped_flags(held, fac, ghosts):
 def _copy3_kernel(a0, a1, a2, b0, b1, b2, lo, hi, pad):
     NY, NX = a0.shape
     for j in prange(NY):
-        a, b = NX, 0
-        for k in range(max(0, j - pad), min(NY, j + pad + 1)):
-            if lo[k] < hi[k]:
-                a = min(a, lo[k])
-                b = max(b, hi[k])
-        a = max(0, a - pad)
-        b = min(NX, b + pad)
+        a, b = window(lo, hi, j, pad, NX)
         for i in range(a, b):
             b0[j, i] = a0[j, i]
             b1[j, i] = a1[j, i]
@@ -315,11 +310,9 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, parallel=True, scan=T
     row + 1, jmin, jmax, imin, imax, active cell count, then the window touched since
     the fields were last written: row from, row to, column from, column to).
     """
-    if not scan:
-        pass
-    elif parallel:
+    if scan and parallel:
         _row_extents(V, lo, hi, ra, rb)
-    else:
+    elif scan:
         _row_extents_serial(V, lo, hi, ra, rb)
     nj, ni = inflow[0], inflow[1]
     for m in range(nj.size):

@@ -1,8 +1,10 @@
 """One explicit stage of the finite-volume update, as four race-free passes.
 
 1. :func:`prepare` — over the active window widened by two cells: copies the source
-   state into the destination and stores each cell's velocities (zero for films) and
-   its hydrostatic weights along x and y, so that the faces do not recompute them.
+   state into the destination where pass 4 will not write, stores each cell's
+   velocities (zero for films) and its hydrostatic weights along x and y, so that the
+   faces do not recompute them, and (first stage) records the peak fields of the
+   accepted state the step starts from.
 2. :func:`sweep` — rows in chunks (one per thread); every face touching an active
    cell is computed once (x faces rolling along the row, y faces carried from row to
    row in a buffer), and each active cell gathers its momentum fluxes, applies the
