@@ -30,8 +30,13 @@ from runout.depthavg._stage import (
 )
 from runout.depthavg._twin import parallel_and_serial
 
-PARALLEL_MIN_CELLS = 20000
-"""Below this many active cells a step runs on one thread (dispatch costs more)."""
+PARALLEL_MIN_CELLS = 3000
+"""On two or more threads, below this many active cells a step runs the serial twins.
+
+Waking the other threads costs tens of microseconds per kernel. On one thread the
+parallel kernels run at every size: Numba compiles a parallel loop body with its arrays
+marked non-aliasing, and the row sweep runs 1.7x faster that way than as the serial
+twin (measured on a 5000-cell front)."""
 
 # status codes returned by advance
 REACHED = 0
@@ -601,9 +606,7 @@ def advance(
         dt = min(dt, max_dt, t_stop - t)
         if t_stop - (t + dt) < 1e-12 * max(1.0, t_stop):
             dt = t_stop - t
-        # the parallel kernels, even on one thread, once the active set is large: their
-        # loops compile to faster code than the serial twins (measured 1.2-2.3x)
-        par = bounds[6] >= PARALLEL_MIN_CELLS
+        par = threads == 1 or bounds[6] >= PARALLEL_MIN_CELLS
         parts = threads if par else 1
         out = _stage(
             state, stage1, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
@@ -673,7 +676,7 @@ def advance(
                 status = AT_REST
                 break
     # the peaks of the last accepted state (each step records its starting state)
-    par = bounds[6] >= PARALLEL_MIN_CELLS
+    par = threads == 1 or bounds[6] >= PARALLEL_MIN_CELLS
     if par:
         record_peaks(state[0], state[1], state[2], cth, gx, gy, st, lo, hi, t, rho, arrival,
                      peaks[0], peaks[1], peaks[2], peaks[3])  # fmt: skip

@@ -153,7 +153,7 @@ def _wall_face(A, C0, C1, B, zf, order, g, thr, theta):
     return 0.0, 0.0, p + 0.5 * g * (W + c21 * V1) * (ze - z1), 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy")
 def face_values(A, C0, C1, B, zf, order, g, thr, theta):
     """Fluxes of the face between cells 0 (left) and 1 (right).
 
@@ -282,66 +282,84 @@ def _sweep(
 ):  # fmt: skip
     """Pass 2: faces and momentum, rows ``chunks[c] <= j < chunks[c + 1]`` per chunk.
 
+    ``buffers[c]`` holds chunk ``c``'s y faces below its current row. See
+    :func:`sweep_rows`.
+    """
+    # the parameters as scalars (a tuple): no reference counting of an array per call
+    pt = (params[0], params[1], params[2], params[3], params[4], params[5], params[6], params[7])
+    for c in prange(chunks.size - 1):
+        sweep_rows(
+            V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
+            lo, hi, chunks[c], chunks[c + 1], buffers[c], order, g, thr, theta, dt, dx, dy,
+            kind, pt, XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
+        )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def sweep_rows(
+    V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
+    lo, hi, j0, j1, buffer, order, g, thr, theta, dt, dx, dy, kind, pt,
+    XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
+):  # fmt: skip
+    """Faces and momentum of rows ``j0 <= j < j1`` (one chunk of :func:`sweep`).
+
     A single stage (first order, or the first Heun stage) stores its explicit
     increment in ``DPX, DPY`` and integrates the friction from the stage's start.
     The final Heun stage (``heun_final``) builds the Heun explicit update
     ``P_n + (ΔP₁ + ΔP₂)/2`` from the step's start ``(Vb, PXb, PYb)`` and integrates the
     friction once over the whole step from ``P_n``, so that friction transients keep
     the accuracy of the first-order update instead of being averaged twice.
-    ``buffers[c]`` holds the chunk's y faces below the current row (mass flux, and
-    normal and tangential momentum fluxes seen by the upper cell).
+    ``buffer`` holds the y faces below the current row (mass flux, and normal and
+    tangential momentum fluxes seen by the upper cell); ``pt`` is the rheology's
+    parameter tuple.
     """
-    # the parameters as scalars (a tuple): no reference counting of an array per call
-    pt = (params[0], params[1], params[2], params[3], params[4], params[5], params[6], params[7])
+    if j0 >= j1:
+        return
     rdx, rdy = 1.0 / dx, 1.0 / dy
-    for c in prange(chunks.size - 1):
-        j0, j1 = chunks[c], chunks[c + 1]
-        if j0 >= j1:
+    bm, bp, bt = buffer[0], buffer[1], buffer[2]
+    a, b = _row_union(lo, hi, j0 - 1, j0)
+    # the faces below the chunk (their mass fluxes belong to the chunk below)
+    _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j0 - 1, a, b, order, g, thr, theta,
+             bm, bp, bt, False)  # fmt: skip
+    for j in range(j0, j1):
+        a, b = _row_union(lo, hi, j, j + 1)
+        la, lb = lo[j], hi[j]
+        if la >= lb:
+            la, lb = b, b
+        # y faces above the row that only the next row needs
+        _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, min(b, la), order, g, thr,
+                 theta, bm, bp, bt, True)  # fmt: skip
+        _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, max(a, lb), b, order, g, thr,
+                 theta, bm, bp, bt, True)  # fmt: skip
+        if la >= lb:
             continue
-        bm, bp, bt = buffers[c, 0], buffers[c, 1], buffers[c, 2]
-        a, b = _row_union(lo, hi, j0 - 1, j0)
-        # the faces below the chunk (their mass fluxes belong to the chunk below)
-        _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j0 - 1, a, b, order, g, thr, theta,
-                 bm, bp, bt, False)  # fmt: skip
-        for j in range(j0, j1):
-            a, b = _row_union(lo, hi, j, j + 1)
-            la, lb = lo[j], hi[j]
-            if la >= lb:
-                la, lb = b, b
-            # y faces above the row that only the next row needs
-            _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, min(b, la), order, g, thr,
-                     theta, bm, bp, bt, True)  # fmt: skip
-            _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, max(a, lb), b, order, g, thr,
-                     theta, bm, bp, bt, True)  # fmt: skip
-            if la >= lb:
-                continue
-            # the x stencil rolls along the row: cells i - 1, i, i + 1 are kept and only
-            # i + 2 is loaded per face (i|i + 1); the first face, la - 1|la, updates no cell
-            c0 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 2)
-            c1 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 1)
-            cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, la)
-            xm0, xpr0, xt0 = 0.0, 0.0, 0.0
-            for i in range(la - 1, lb):
-                ca, c0, c1 = c0, c1, cb
-                cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, i + 2)
-                xm, xpl, xpr, xt = face_values(ca, c0, c1, cb, zfx[j, i], order, g, thr, theta)
-                XM[j, i] = xm
-                if i < la:
-                    xm0, xpr0, xt0 = xm, xpr, xt
-                    continue
-                ym, ypl, ypr, yt = _face(
-                    V, z, c2, cth, st, UY, UX, BY, zfy[j, i],
-                    j, i, j + 1, i, 1, 0, order, g, thr, theta,
-                )  # fmt: skip
-                YM[j, i] = ym
-                if st[j, i] == CORE:
-                    _momentum(
-                        V, PX, PY, cth, gx, gy, j, i, dt, rdx, rdy, thr, kind, pt, order,
-                        xm - xm0, ym - bm[i], xpl - xpr0, yt - bt[i], ypl - bp[i], xt - xt0,
-                        PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
-                    )  # fmt: skip
-                bm[i], bp[i], bt[i] = ym, ypr, yt
+        # the x stencil rolls along the row: cells i - 1, i, i + 1 are kept and only
+        # i + 2 is loaded per face (i|i + 1); the first face, la - 1|la, updates no cell
+        c0 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 2)
+        c1 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 1)
+        cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, la)
+        xm0, xpr0, xt0 = 0.0, 0.0, 0.0
+        for i in range(la - 1, lb):
+            ca, c0, c1 = c0, c1, cb
+            cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, i + 2)
+            xm, xpl, xpr, xt = face_values(ca, c0, c1, cb, zfx[j, i], order, g, thr, theta)
+            XM[j, i] = xm
+            if i < la:
                 xm0, xpr0, xt0 = xm, xpr, xt
+                continue
+            ym, ypl, ypr, yt = _face(
+                V, z, c2, cth, st, UY, UX, BY, zfy[j, i],
+                j, i, j + 1, i, 1, 0, order, g, thr, theta,
+            )  # fmt: skip
+            YM[j, i] = ym
+            if st[j, i] == CORE:
+                _momentum(
+                    V, PX, PY, cth, gx, gy, j, i, dt, rdx, rdy, thr, kind, pt, order,
+                    xm - xm0, ym - bm[i], xpl - xpr0, yt - bt[i], ypl - bp[i], xt - xt0,
+                    PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
+                )  # fmt: skip
+            bm[i], bp[i], bt[i] = ym, ypr, yt
+            xm0, xpr0, xt0 = xm, xpr, xt
 
 
 @njit(cache=True, inline="always", error_model="numpy")

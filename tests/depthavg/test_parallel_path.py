@@ -1,11 +1,12 @@
-"""The parallel kernels (large active sets) against the serial ones (small active sets).
+"""The parallel kernels against the serial twins.
 
-The driver switches to the row-chunked parallel kernels once the active set holds
-:data:`PARALLEL_MIN_CELLS` cells, which none of the small test scenes reach. A wide
-channel whose rows all carry the same 1-D dam break must reproduce, in every row,
-the one-row channel (serial kernels) to round-off, on one and on two threads: this
-catches lost writes in parallel regions, chunk-boundary errors of the row sweep and a
-wrong CFL measure (the time steps would differ).
+On two threads the driver runs the serial twins below :data:`PARALLEL_MIN_CELLS`
+active cells and the row-chunked parallel kernels above (on one thread, the parallel
+kernels always). A wide channel whose rows all carry the same 1-D dam break must
+reproduce, in every row, the one-row channel run on two threads (serial twins) to
+round-off, on one and on two threads: this catches lost writes in parallel regions,
+chunk-boundary errors of the row sweep and a wrong CFL measure (the time steps would
+differ).
 """
 
 from __future__ import annotations
@@ -38,10 +39,11 @@ def _run(rows: int, order: int, threads: int, rheology):
     ids=["frictionless", "voellmy"],
 )
 def test_parallel_rows_equal_the_serial_channel(order, rheology):
-    narrow, serial = _run(3, order, 1, rheology)
+    most = min(2, numba.config.NUMBA_NUM_THREADS)
+    narrow, serial = _run(3, order, most, rheology)
     reference = {name: core_row(narrow, name) for name in ("flow__thickness", "flow__speed_max")}
     assert serial.steps > 50
-    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+    for threads in sorted({1, most}):
         wide, flow = _run(ROWS, order, threads, rheology)
         assert flow.steps == serial.steps
         for name, expected in reference.items():
