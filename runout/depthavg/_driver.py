@@ -17,6 +17,7 @@ from numba import njit, prange
 from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN
 from runout.depthavg._stage import (
     bed_speed,
+    cell_rate_and_speed,
     mass_update,
     mass_update_serial,
     outflow_factors,
@@ -223,6 +224,7 @@ def _measure_kernel(
     V, PX, PY, c2, gx, gy, st, lo, hi, g, dx, dy, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r
 ):
     NY = V.shape[0]
+    rdx, rdy = 1.0 / dx, 1.0 / dy
     for j in prange(NY):
         lam = 0.0
         ke = 0.0
@@ -242,12 +244,10 @@ def _measure_kernel(
                 continue
             if v <= 0.0:
                 continue
-            a = math.sqrt(g * c2[j, i] * c2[j, i] * v)
-            rate = (abs(px) / v + a) / dx + (abs(py) / v + a) / dy
+            rate, w = cell_rate_and_speed(v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy)
             lam = max(lam, rate)
             if px != 0.0 or py != 0.0:
                 moving += 1
-                w = bed_speed(v, px, py, gx[j, i], gy[j, i])
                 ke += 0.5 * v * w * w
                 if w > top:
                     top = w

@@ -548,14 +548,10 @@ def _mass_update(
                 continue
             first = min(first, i)
             last = i + 1
-            ux = px / v
-            uy = py / v
-            w = math.sqrt(g * c2[j, i] * c2[j, i] * v)
-            lam = max(lam, (abs(ux) + w) * rdx + (abs(uy) + w) * rdy)
+            rate, w = cell_rate_and_speed(v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy)
+            lam = max(lam, rate)
             if px != 0.0 or py != 0.0:
                 moving += 1
-                uz = gx[j, i] * ux + gy[j, i] * uy
-                w = math.sqrt(ux * ux + uy * uy + uz * uz)
                 ke += 0.5 * v * w * w
                 if w > top:
                     top = w
@@ -570,6 +566,19 @@ def _mass_update(
             bad_r[j] = bad
             ra[j] = first
             rb[j] = last
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def cell_rate_and_speed(v, px, py, c2, gx, gy, g, rdx, rdy):
+    """CFL rate ``(|u| + a)/dx + (|v| + a)/dy`` and speed along the bed of a cell (``v > 0``).
+
+    ``rdx, rdy`` are the reciprocal spacings; ``a = sqrt(g c2 W)`` with ``W = c2 v``.
+    """
+    ux = px / v
+    uy = py / v
+    a = math.sqrt(g * c2 * c2 * v)
+    uz = gx * ux + gy * uy
+    return (abs(ux) + a) * rdx + (abs(uy) + a) * rdy, math.sqrt(ux * ux + uy * uy + uz * uz)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
