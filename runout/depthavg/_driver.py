@@ -17,13 +17,14 @@ from numba import njit, prange
 from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN
 from runout.depthavg._stage import (
     bed_speed,
-    cell_rate_and_speed,
     mass_update,
     mass_update_serial,
+    measure_cell,
     outflow_factors,
     outflow_factors_serial,
     prepare,
     prepare_serial,
+    record_peak,
     split_rows,
     sweep,
     sweep_serial,
@@ -244,14 +245,9 @@ def _measure_kernel(
                 continue
             if v <= 0.0:
                 continue
-            rate, w = cell_rate_and_speed(v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy)
-            lam = max(lam, rate)
-            if px != 0.0 or py != 0.0:
-                moving += 1
-                ke += 0.5 * v * w * w
-                if w > top:
-                    top = w
-                    arg = i
+            lam, ke, top, arg, moving = measure_cell(
+                (lam, ke, top, arg, moving), i, v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy
+            )
         lam_r[j] = lam
         ke_r[j] = ke
         sp_r[j] = top
@@ -270,21 +266,25 @@ def _record_peaks_kernel(
     NY = V.shape[0]
     for j in prange(NY):
         for i in range(lo[j], hi[j]):
-            if st[j, i] != CORE:
-                continue
-            h = V[j, i] * cth[j, i]
-            if h <= 0.0:
-                continue
-            w = bed_speed(V[j, i], PX[j, i], PY[j, i], gx[j, i], gy[j, i])
-            if h > hmax[j, i]:
-                hmax[j, i] = h
-            if h < arrival:  # films: no speed, pressure or arrival worth mapping
-                continue
-            if w > smax[j, i]:
-                smax[j, i] = w
-                pmax[j, i] = rho * w * w
-            if math.isnan(tarr[j, i]):
-                tarr[j, i] = t
+            v = V[j, i]
+            if st[j, i] == CORE and v > 0.0:
+                record_peak(
+                    v,
+                    PX[j, i],
+                    PY[j, i],
+                    cth,
+                    gx,
+                    gy,
+                    j,
+                    i,
+                    t,
+                    rho,
+                    arrival,
+                    hmax,
+                    smax,
+                    pmax,
+                    tarr,
+                )
 
 
 record_peaks, record_peaks_serial = parallel_and_serial(_record_peaks_kernel)

@@ -86,19 +86,8 @@ def _prepare(
                 PY1[j, i] = py
             UX[j, i] = cell_velocity(v, px, cth[j, i], thr)
             UY[j, i] = cell_velocity(v, py, cth[j, i], thr)
-            if not record or v <= 0.0 or st[j, i] != CORE:
-                continue
-            h = v * cth[j, i]
-            if h > hmax[j, i]:
-                hmax[j, i] = h
-            if h < arrival:  # films: no speed, pressure or arrival worth mapping
-                continue
-            w = bed_speed(v, px, py, gx[j, i], gy[j, i])
-            if w > smax[j, i]:
-                smax[j, i] = w
-                pmax[j, i] = rho * w * w
-            if math.isnan(tarr[j, i]):
-                tarr[j, i] = t
+            if record and v > 0.0 and st[j, i] == CORE:
+                record_peak(v, px, py, cth, gx, gy, j, i, t, rho, arrival, hmax, smax, pmax, tarr)
         if j < 1 or j > NY - 2:
             continue
         for i in range(max(a, 1), min(b, NX - 1)):
@@ -548,14 +537,9 @@ def _mass_update(
                 continue
             first = min(first, i)
             last = i + 1
-            rate, w = cell_rate_and_speed(v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy)
-            lam = max(lam, rate)
-            if px != 0.0 or py != 0.0:
-                moving += 1
-                ke += 0.5 * v * w * w
-                if w > top:
-                    top = w
-                    arg = i
+            lam, ke, top, arg, moving = measure_cell(
+                (lam, ke, top, arg, moving), i, v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy
+            )
         outflow[j] = leaving
         if final:
             lam_r[j] = lam
@@ -569,16 +553,44 @@ def _mass_update(
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def cell_rate_and_speed(v, px, py, c2, gx, gy, g, rdx, rdy):
-    """CFL rate ``(|u| + a)/dx + (|v| + a)/dy`` and speed along the bed of a cell (``v > 0``).
+def measure_cell(row, i, v, px, py, c2, gx, gy, g, rdx, rdy):
+    """Add wet cell ``i`` (``v > 0``) to a row's measures.
 
-    ``rdx, rdy`` are the reciprocal spacings; ``a = sqrt(g c2 W)`` with ``W = c2 v``.
+    ``row`` = (CFL rate, kinetic energy, top speed along the bed, its column, moving
+    cells); returns the updated tuple. The CFL rate is ``(|u| + a)/dx + (|v| + a)/dy``
+    with ``a = sqrt(g c2 W)``, ``W = c2 v``; ``rdx, rdy`` are the reciprocal spacings.
     """
+    lam, ke, top, arg, moving = row
     ux = px / v
     uy = py / v
     a = math.sqrt(g * c2 * c2 * v)
-    uz = gx * ux + gy * uy
-    return (abs(ux) + a) * rdx + (abs(uy) + a) * rdy, math.sqrt(ux * ux + uy * uy + uz * uz)
+    lam = max(lam, (abs(ux) + a) * rdx + (abs(uy) + a) * rdy)
+    if px != 0.0 or py != 0.0:
+        uz = gx * ux + gy * uy
+        w = math.sqrt(ux * ux + uy * uy + uz * uz)
+        moving += 1
+        ke += 0.5 * v * w * w
+        if w > top:
+            top = w
+            arg = i
+    return lam, ke, top, arg, moving
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def record_peak(v, px, py, cth, gx, gy, j, i, t, rho, arrival, hmax, smax, pmax, tarr):
+    """Peak thickness of core cell ``(j, i)`` holding ``v > 0``; peak speed, pressure ``ρv²``
+    and first arrival (time ``t``) where ``h >= arrival``."""
+    h = v * cth[j, i]
+    if h > hmax[j, i]:
+        hmax[j, i] = h
+    if h < arrival:  # films: no speed, pressure or arrival worth mapping
+        return
+    w = bed_speed(v, px, py, gx[j, i], gy[j, i])
+    if w > smax[j, i]:
+        smax[j, i] = w
+        pmax[j, i] = rho * w * w
+    if math.isnan(tarr[j, i]):
+        tarr[j, i] = t
 
 
 @njit(cache=True, inline="always", error_model="numpy")
