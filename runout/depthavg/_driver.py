@@ -250,7 +250,7 @@ def _measure_kernel(
             )
         lam_r[j] = lam
         ke_r[j] = ke
-        sp_r[j] = top
+        sp_r[j] = math.sqrt(top)
         arg_r[j] = arg
         mov_r[j] = moving
         bad_r[j] = bad
@@ -268,23 +268,10 @@ def _record_peaks_kernel(
         for i in range(lo[j], hi[j]):
             v = V[j, i]
             if st[j, i] == CORE and v > 0.0:
-                record_peak(
-                    v,
-                    PX[j, i],
-                    PY[j, i],
-                    cth,
-                    gx,
-                    gy,
-                    j,
-                    i,
-                    t,
-                    rho,
-                    arrival,
-                    hmax,
-                    smax,
-                    pmax,
-                    tarr,
-                )
+                hmax[j, i], smax[j, i], pmax[j, i], tarr[j, i] = record_peak(
+                    v, PX[j, i], PY[j, i], cth[j, i], gx[j, i], gy[j, i], t, rho, arrival,
+                    (hmax[j, i], smax[j, i], pmax[j, i], tarr[j, i]),
+                )  # fmt: skip
 
 
 record_peaks, record_peaks_serial = parallel_and_serial(_record_peaks_kernel)
@@ -503,7 +490,7 @@ def _stage(
         )  # fmt: skip
     chunks = np.empty(parts + 1, dtype=np.int64)
     split_rows(lo, hi, bounds[0], bounds[1], parts, chunks)
-    buffers = np.zeros((parts, 3, V.shape[1]))
+    buffers = np.zeros((parts, 16, V.shape[1]))
     if parallel:
         sweep(
             V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,

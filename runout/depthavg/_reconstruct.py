@@ -134,22 +134,49 @@ def hydrostatic_weight(Vc, zc, c2c, sc, speed2, Vm, zm, c2m, sm, Vp, zp, c2p, sp
     return beta
 
 
+@njit(cache=True, forceinline=True, error_model="numpy")
+def cell_slopes(C, M, P, order, thr, theta):
+    """Limited differences of a cell along one axis (second order; zeros at first).
+
+    ``C`` is the cell, ``M`` and ``P`` its neighbours behind and ahead along the axis,
+    each the tuple (volume, bed, ``cos²θ``, ``cosθ``, status, velocity normal and
+    tangential to the faces, hydrostatic weight). Returns the limited differences of the
+    pressure depth, the surface and the two velocities (these two zero for films). A
+    cell's slopes along an axis serve both of its faces on that axis, so they are
+    computed once per cell.
+    """
+    if order != 2:
+        return 0.0, 0.0, 0.0, 0.0
+    Vc, zc, c2c, cthc, sc, un, ut, _ = C
+    Wc = c2c * Vc
+    if Wc <= 0.0 or sc == OPEN:
+        return 0.0, 0.0, 0.0, 0.0
+    Vm, zm, c2m, _, sm, unm, utm, _ = M
+    Vp, zp, c2p, _, sp, unp, utp, _ = P
+    eta = zc + Wc
+    _, Wm, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
+    _, Wp, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
+    dW = _limited(Wc, Wm, Wp, theta)
+    de = _limited(eta, etam, etap, theta)
+    if Vc * cthc < thr:
+        return dW, de, 0.0, 0.0
+    if sm == CLOSED:
+        unm, utm = -un, ut
+    if sp == CLOSED:
+        unp, utp = -un, ut
+    return dW, de, _limited(un, unm, unp, theta), _limited(ut, utm, utp, theta)
+
+
 @njit(cache=True, inline="always", error_model="numpy")
-def face_state(
-    Vc, zc, c2c, cthc, sc, unc, utc, beta,
-    Vm, zm, c2m, sm, unm, utm,
-    Vp, zp, c2p, sp, unp, utp,
-    zf, zs, side, order, thr, theta,
-):  # fmt: skip
+def face_state(Vc, zc, c2c, unc, utc, beta, slopes, zf, zs, side):
     """Face values of a cell on its face in direction ``side`` (±1) along an axis.
 
-    The cell's volume ``V``, bed ``z``, pressure factor ``c2``, ``cosθ``, status, the
-    velocities normal (``un``) and tangential (``ut``) to the face (zero for films) and
-    its hydrostatic weight ``beta`` come with suffix ``c``; those of its neighbours
-    behind and ahead along the axis with ``m`` and ``p``. ``zf`` is the continuous
-    bed at the face, ``zs`` the hydrostatic face bed (the higher of the two cells' beds
-    at the face). All arguments are scalars, so that the compiler inlines the function
-    into the face loops.
+    The cell's volume ``V``, bed ``z``, pressure factor ``c2``, the velocities normal
+    (``un``) and tangential (``ut``) to the face (zero for films), its hydrostatic
+    weight ``beta`` and its limited differences along the axis (:func:`cell_slopes`).
+    ``zf`` is the continuous bed at the face, ``zs`` the hydrostatic face bed (the
+    higher of the two cells' beds at the face). All arguments are scalars, so that the
+    compiler inlines the function into the face loops.
 
     Returns
     -------
@@ -158,22 +185,12 @@ def face_state(
     Wc = c2c * Vc
     if Wc <= 0.0:
         return 0.0, zf, 0.0, 0.0
-    eta = zc + Wc
-    un, ut = unc, utc
-    Wd = Wc
-    if order == 2 and sc != OPEN:
-        _, Wm, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
-        _, Wp, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
-        if sm == CLOSED:
-            unm, utm = -un, ut
-        if sp == CLOSED:
-            unp, utp = -un, ut
-        half = 0.5 * side
-        Wd = Wc + half * _limited(Wc, Wm, Wp, theta)
-        eta = eta + half * _limited(eta, etam, etap, theta)
-        if Vc * cthc >= thr:
-            un = un + half * _limited(un, unm, unp, theta)
-            ut = ut + half * _limited(ut, utm, utp, theta)
+    dW, de, dun, dut = slopes
+    half = 0.5 * side
+    Wd = Wc + half * dW
+    eta = zc + Wc + half * de
+    un = unc + half * dun
+    ut = utc + half * dut
     z_hydro = min(zs, eta)
     W_hydro = eta - z_hydro
     Wf = beta * W_hydro + (1.0 - beta) * Wd

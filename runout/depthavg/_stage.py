@@ -35,6 +35,7 @@ from runout.depthavg._reconstruct import (
     CORE,
     OPEN,
     bed_at_face,
+    cell_slopes,
     cell_velocity,
     face_state,
     hydrostatic_weight,
@@ -87,7 +88,10 @@ def _prepare(
             UX[j, i] = cell_velocity(v, px, cth[j, i], thr)
             UY[j, i] = cell_velocity(v, py, cth[j, i], thr)
             if record and v > 0.0 and st[j, i] == CORE:
-                record_peak(v, px, py, cth, gx, gy, j, i, t, rho, arrival, hmax, smax, pmax, tarr)
+                hmax[j, i], smax[j, i], pmax[j, i], tarr[j, i] = record_peak(
+                    v, px, py, cth[j, i], gx[j, i], gy[j, i], t, rho, arrival,
+                    (hmax[j, i], smax[j, i], pmax[j, i], tarr[j, i]),
+                )  # fmt: skip
         if j < 1 or j > NY - 2:
             continue
         for i in range(max(a, 1), min(b, NX - 1)):
@@ -114,48 +118,38 @@ def _prepare(
 
 # -- pass 2: faces and momentum --------------------------------------------------------
 @njit(cache=True, error_model="numpy")
-def _wall_face(A, C0, C1, B, zf, order, g, thr, theta):
+def _wall_face(C0, C1, S0, S1, zf, g):
     """:func:`face_values` of a face with a closed cell on one side (a wall).
 
     Kept out of line: walls are few, and the hot path inlines only the open case.
     """
-    Va, za, c2a, _, sa, una, uta, _ = A
-    V0, z0, c20, cth0, s0, un0, ut0, b0 = C0
-    V1, z1, c21, cth1, s1, un1, ut1, b1 = C1
-    Vb, zb, c2b, _, sb, unb, utb, _ = B
+    V0, z0, c20, _, _, un0, ut0, b0 = C0
+    V1, z1, c21, _, s1, un1, ut1, b1 = C1
     if s1 == CLOSED:
-        W, ze, un, _ = face_state(
-            V0, z0, c20, cth0, s0, un0, ut0, b0,
-            Va, za, c2a, sa, una, uta,
-            V1, z1, c21, s1, un1, ut1,
-            zf, zf, 1, order, thr, theta,
-        )  # fmt: skip
+        W, ze, un, _ = face_state(V0, z0, c20, un0, ut0, b0, S0, zf, zf, 1)
         _, p, _ = wall_flux(W, un, c20, g, True)
         return 0.0, p + 0.5 * g * (W + c20 * V0) * (ze - z0), 0.0, 0.0
-    W, ze, un, _ = face_state(
-        V1, z1, c21, cth1, s1, un1, ut1, b1,
-        V0, z0, c20, s0, un0, ut0,
-        Vb, zb, c2b, sb, unb, utb,
-        zf, zf, -1, order, thr, theta,
-    )  # fmt: skip
+    W, ze, un, _ = face_state(V1, z1, c21, un1, ut1, b1, S1, zf, zf, -1)
     _, p, _ = wall_flux(W, un, c21, g, False)
     return 0.0, 0.0, p + 0.5 * g * (W + c21 * V1) * (ze - z1), 0.0
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
-def face_values(A, C0, C1, B, zf, order, g, thr, theta):
+def face_values(A, C0, C1, B, S0, S1, zf, g, thr):
     """Fluxes of the face between cells 0 (left) and 1 (right).
 
     Each cell comes as the tuple of :func:`_cell`: volume, bed, ``cos²θ``, ``cosθ``,
     status, velocities normal and tangential to the face, hydrostatic weight along the
-    face normal. Cell ``A`` is the left cell's other neighbour, ``B`` the right cell's.
+    face normal. Cell ``A`` is the left cell's other neighbour, ``B`` the right cell's
+    (for the beds at the face); ``S0, S1`` are the two cells' limited differences along
+    the face normal (:func:`~runout.depthavg._reconstruct.cell_slopes`).
     Returns the mass flux, the normal momentum flux seen by the left and by the right
     cell (with their half-cell bed sources) and the tangential momentum flux.
     """
-    Va, za, c2a, _, sa, una, uta, _ = A
+    _, za, _, _, sa, _, _, _ = A
     V0, z0, c20, cth0, s0, un0, ut0, b0 = C0
     V1, z1, c21, cth1, s1, un1, ut1, b1 = C1
-    Vb, zb, c2b, _, sb, unb, utb, _ = B
+    _, zb, _, _, sb, _, _, _ = B
     if s0 != CORE and s1 != CORE:
         return 0.0, 0.0, 0.0, 0.0
     # two films (or dry cells) exchange nothing: otherwise round-off films diffuse a
@@ -163,7 +157,7 @@ def face_values(A, C0, C1, B, zf, order, g, thr, theta):
     if V0 * cth0 < thr and V1 * cth1 < thr:
         return 0.0, 0.0, 0.0, 0.0
     if s1 == CLOSED or s0 == CLOSED:
-        return _wall_face(A, C0, C1, B, zf, order, g, thr, theta)
+        return _wall_face(C0, C1, S0, S1, zf, g)
     zs = max(bed_at_face(z0, s0, za, sa, z1, s1, 1), bed_at_face(z1, s1, z0, s0, zb, sb, -1))
     # A shoreline: a dry cell whose bed is above the wet cell's surface. The face bed is
     # raised to that surface, so that the wet side shows no depth there and a lake at
@@ -176,18 +170,8 @@ def face_values(A, C0, C1, B, zf, order, g, thr, theta):
         eta = z1 + c21 * V1
         if z0 >= eta:
             zs = max(zs, eta)
-    WL, zL, uL, vL = face_state(
-        V0, z0, c20, cth0, s0, un0, ut0, b0,
-        Va, za, c2a, sa, una, uta,
-        V1, z1, c21, s1, un1, ut1,
-        zf, zs, 1, order, thr, theta,
-    )  # fmt: skip
-    WR, zR, uR, vR = face_state(
-        V1, z1, c21, cth1, s1, un1, ut1, b1,
-        V0, z0, c20, s0, un0, ut0,
-        Vb, zb, c2b, sb, unb, utb,
-        zf, zs, -1, order, thr, theta,
-    )  # fmt: skip
+    WL, zL, uL, vL = face_state(V0, z0, c20, un0, ut0, b0, S0, zf, zs, 1)
+    WR, zR, uR, vR = face_state(V1, z1, c21, un1, ut1, b1, S1, zf, zs, -1)
     m, p, t = hll_flux(WL, uL, vL, WR, uR, vR, max(c20, c21), g)
     # an open boundary lets material out but never in: where the Riemann solution
     # would draw mass from the ghost, the face acts as a wall
@@ -202,35 +186,42 @@ def face_values(A, C0, C1, B, zf, order, g, thr, theta):
     return m, left, right, t
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _face(V, z, c2, cth, st, UN, UT, B, zf, j0, i0, j1, i1, dj, di, order, g, thr, theta):
-    """Fluxes of the face between cells ``(j0, i0)`` and ``(j1, i1)`` (``UN`` normal)."""
-    return face_values(
-        _cell(V, z, c2, cth, st, UN, UT, B, j0 - dj, i0 - di),
-        _cell(V, z, c2, cth, st, UN, UT, B, j0, i0),
-        _cell(V, z, c2, cth, st, UN, UT, B, j1, i1),
-        _cell(V, z, c2, cth, st, UN, UT, B, j1 + dj, i1 + di),
-        zf, order, g, thr, theta,
-    )  # fmt: skip
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _cell(V, z, c2, cth, st, UN, UT, B, j, i):
-    """The scalars of cell ``(j, i)`` that a face needs (``UN`` normal to the face)."""
-    return V[j, i], z[j, i], c2[j, i], cth[j, i], st[j, i], UN[j, i], UT[j, i], B[j, i]
-
-
 @njit(cache=True, error_model="numpy")
 def _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, b, order, g, thr, theta,
-             bm, bp, bt, store):  # fmt: skip
-    """Y faces ``j|j + 1`` of columns ``a <= i < b`` into the row buffers (and ``YM``)."""
+             fm, fl, fr, ft, store, below, pa, pb, above):  # fmt: skip
+    """Y faces ``j|j + 1`` of columns ``a <= i < b`` into row buffers (and ``YM``).
+
+    ``fm, fl, fr, ft`` receive the mass flux, the normal momentum flux seen by the
+    lower cell and by the upper cell, and the tangential momentum flux; with
+    ``store`` the mass flux also goes into ``YM``. At second order ``above`` (4 rows)
+    receives the y slopes of the upper cells, and ``below`` holds those of the lower
+    cells for columns ``pa <= i < pb`` (from the row below; others are computed).
+    """
     for i in range(a, b):
-        m, _, pr, t = _face(
-            V, z, c2, cth, st, UY, UX, BY, zfy[j, i], j, i, j + 1, i, 1, 0, order, g, thr, theta
-        )
-        bm[i], bp[i], bt[i] = m, pr, t
+        Cm = _cell(V, z, c2, cth, st, UY, UX, BY, j - 1, i)
+        C0 = _cell(V, z, c2, cth, st, UY, UX, BY, j, i)
+        C1 = _cell(V, z, c2, cth, st, UY, UX, BY, j + 1, i)
+        Cp = _cell(V, z, c2, cth, st, UY, UX, BY, j + 2, i)
+        if pa <= i < pb:
+            S0 = (below[0, i], below[1, i], below[2, i], below[3, i])
+        else:
+            S0 = cell_slopes(C0, Cm, C1, order, thr, theta)
+        S1 = cell_slopes(C1, C0, Cp, order, thr, theta)
+        if order == 2:
+            above[0, i], above[1, i], above[2, i], above[3, i] = S1
+        m, pl, pr, t = face_values(Cm, C0, C1, Cp, S0, S1, zfy[j, i], g, thr)
+        fm[i], fl[i], fr[i], ft[i] = m, pl, pr, t
         if store:
             YM[j, i] = m
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def _cell(V, z, c2, cth, st, UN, UT, B, j, i):
+    """The scalars of cell ``(j, i)`` that a face needs (``UN`` normal to the face).
+
+    Branch-free, so that Numba prunes the reference counts of its array arguments.
+    """
+    return V[j, i], z[j, i], c2[j, i], cth[j, i], st[j, i], UN[j, i], UT[j, i], B[j, i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -271,8 +262,8 @@ def _sweep(
 ):  # fmt: skip
     """Pass 2: faces and momentum, rows ``chunks[c] <= j < chunks[c + 1]`` per chunk.
 
-    ``buffers[c]`` holds chunk ``c``'s y faces below its current row. See
-    :func:`sweep_rows`.
+    ``buffers[c]`` (16 rows of the raster's width) holds chunk ``c``'s y faces below
+    and above its current row and the y slopes of two rows of cells. See :func:`sweep_rows`.
     """
     # the parameters as scalars (a tuple): no reference counting of an array per call
     pt = (params[0], params[1], params[2], params[3], params[4], params[5], params[6], params[7])
@@ -298,110 +289,119 @@ def sweep_rows(
     ``P_n + (ΔP₁ + ΔP₂)/2`` from the step's start ``(Vb, PXb, PYb)`` and integrates the
     friction once over the whole step from ``P_n``, so that friction transients keep
     the accuracy of the first-order update instead of being averaged twice.
-    ``buffer`` holds the y faces below the current row (mass flux, and normal and
-    tangential momentum fluxes seen by the upper cell); ``pt`` is the rheology's
-    parameter tuple.
+    ``buffer`` (16 rows) holds the y faces below and above the current row (mass flux,
+    normal momentum flux seen by the lower and by the upper cell, tangential momentum
+    flux) and the y slopes of the current and the next row of cells (second order);
+    ``pt`` is the rheology's parameter tuple.
     """
     if j0 >= j1:
         return
     rdx, rdy = 1.0 / dx, 1.0 / dy
-    bm, bp, bt = buffer[0], buffer[1], buffer[2]
+    # the y faces below the current row and above it, and at second order the y slopes
+    # of the current row's cells and of the next row's (all swapped from row to row)
+    bm, bl, br, bt = buffer[0], buffer[1], buffer[2], buffer[3]
+    am, al, ar, at = buffer[4], buffer[5], buffer[6], buffer[7]
+    slopes_here, slopes_next = buffer[8:12], buffer[12:16]
     a, b = _row_union(lo, hi, j0 - 1, j0)
     # the faces below the chunk (their mass fluxes belong to the chunk below)
     _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j0 - 1, a, b, order, g, thr, theta,
-             bm, bp, bt, False)  # fmt: skip
+             bm, bl, br, bt, False, slopes_next, 0, 0, slopes_here)  # fmt: skip
+    pa, pb = a, b
     for j in range(j0, j1):
         a, b = _row_union(lo, hi, j, j + 1)
+        _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, b, order, g, thr, theta,
+                 am, al, ar, at, True, slopes_here, pa, pb, slopes_next)  # fmt: skip
+        pa, pb = a, b
         la, lb = lo[j], hi[j]
-        if la >= lb:
-            la, lb = b, b
-        # y faces above the row that only the next row needs
-        _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, min(b, la), order, g, thr,
-                 theta, bm, bp, bt, True)  # fmt: skip
-        _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, max(a, lb), b, order, g, thr,
-                 theta, bm, bp, bt, True)  # fmt: skip
-        if la >= lb:
-            continue
-        # the x stencil rolls along the row: cells i - 1, i, i + 1 are kept and only
-        # i + 2 is loaded per face (i|i + 1); the first face, la - 1|la, updates no cell
-        c0 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 2)
-        c1 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 1)
-        cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, la)
-        xm0, xpr0, xt0 = 0.0, 0.0, 0.0
-        for i in range(la - 1, lb):
-            ca, c0, c1 = c0, c1, cb
-            cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, i + 2)
-            xm, xpl, xpr, xt = face_values(ca, c0, c1, cb, zfx[j, i], order, g, thr, theta)
-            XM[j, i] = xm
-            if i < la:
+        if la < lb:
+            # the x stencil rolls along the row: cells i - 1, i, i + 1 and the slopes of
+            # i and i + 1 are kept, and only i + 2 is loaded per face (i|i + 1); the
+            # first face, la - 1|la, updates no cell
+            c0 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 2)
+            c1 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 1)
+            cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, la)
+            s1 = cell_slopes(c1, c0, cb, order, thr, theta)
+            xm0, xpr0, xt0 = 0.0, 0.0, 0.0
+            for i in range(la - 1, lb):
+                ca, c0, c1 = c0, c1, cb
+                cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, i + 2)
+                s0 = s1
+                s1 = cell_slopes(c1, c0, cb, order, thr, theta)
+                xm, xpl, xpr, xt = face_values(ca, c0, c1, cb, s0, s1, zfx[j, i], g, thr)
+                XM[j, i] = xm
+                if i >= la and c0[4] == CORE:
+                    if heun_final:
+                        base = (Vb[j, i], PXb[j, i], PYb[j, i], DPX[j, i], DPY[j, i])
+                    else:
+                        base = (0.0, 0.0, 0.0, 0.0, 0.0)
+                    px, py, dpx, dpy = _momentum(
+                        c0[0], PX[j, i], PY[j, i], base, c0[3], gx[j, i], gy[j, i],
+                        dt, rdx, rdy, thr, kind, pt, heun_final,
+                        xm - xm0, am[i] - bm[i], xpl - xpr0, at[i] - bt[i], al[i] - br[i],
+                        xt - xt0,
+                    )  # fmt: skip
+                    PX1[j, i] = px
+                    PY1[j, i] = py
+                    if order == 2 and not heun_final:  # the final Heun stage needs it
+                        DPX[j, i] = dpx
+                        DPY[j, i] = dpy
+                    resting = PX[j, i] == 0.0 and PY[j, i] == 0.0 and px == 0.0 and py == 0.0
+                    held[j, i] = 1 if resting else 0
                 xm0, xpr0, xt0 = xm, xpr, xt
-                continue
-            ym, ypl, ypr, yt = _face(
-                V, z, c2, cth, st, UY, UX, BY, zfy[j, i],
-                j, i, j + 1, i, 1, 0, order, g, thr, theta,
-            )  # fmt: skip
-            YM[j, i] = ym
-            if st[j, i] == CORE:
-                _momentum(
-                    V, PX, PY, cth, gx, gy, j, i, dt, rdx, rdy, thr, kind, pt, order,
-                    xm - xm0, ym - bm[i], xpl - xpr0, yt - bt[i], ypl - bp[i], xt - xt0,
-                    PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
-                )  # fmt: skip
-            bm[i], bp[i], bt[i] = ym, ypr, yt
-            xm0, xpr0, xt0 = xm, xpr, xt
+        bm, am = am, bm
+        bl, al = al, bl
+        br, ar = ar, br
+        bt, at = at, bt
+        slopes_here, slopes_next = slopes_next, slopes_here
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy")
 def _momentum(
-    V, PX, PY, cth, gx, gy, j, i, dt, rdx, rdy, thr, kind, pt, order,
+    v, px0, py0, base, cth, gx, gy, dt, rdx, rdy, thr, kind, pt, heun_final,
     dmx, dmy, dnx, dty, dny, dtx,
-    PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
 ):  # fmt: skip
-    """Momentum of cell ``(j, i)`` from its flux differences, with basal resistance.
+    """Momentum of a core cell from its flux differences, with basal resistance.
 
-    ``dmx, dmy`` are the differences (right minus left face) of the mass fluxes along x
-    and y, ``dnx, dty`` those of the x momentum through x and y faces, ``dny, dtx`` those
-    of the y momentum through y and x faces.
+    ``v, px0, py0`` are the stage's source state of the cell; ``base`` (used by the
+    final Heun stage) the step's start ``(V, PX, PY)`` and the first stage's explicit
+    increments ``(ΔPx, ΔPy)``. ``dmx, dmy`` are the differences (right minus left
+    face) of the mass fluxes along x and y, ``dnx, dty`` those of the x momentum
+    through x and y faces, ``dny, dtx`` those of the y momentum through y and x faces.
+    Returns the new momentum and the explicit increments of this stage. Scalars only:
+    Numba would count references to every array argument of a helper inlined in the
+    face loop (two atomic operations per array per cell).
     """
-    vs = V[j, i] - dt * (dmx * rdx + dmy * rdy)
+    vs = v - dt * (dmx * rdx + dmy * rdy)
     dpx = -dt * (dnx * rdx + dty * rdy)
     dpy = -dt * (dny * rdy + dtx * rdx)
     # Depth for friction and the film rule: the tentative new volume, except for a
     # cell at rest, which keeps its volume if it stays held, so that the decision to
     # hold it cannot depend on dt through fluxes the lock will cancel.
     if heun_final:
-        px0, py0 = PXb[j, i], PYb[j, i]
-        resting = px0 == 0.0 and py0 == 0.0 and Vb[j, i] > 0.0
-        v_est = Vb[j, i] if resting else 0.5 * (Vb[j, i] + vs)
-        px = px0 + 0.5 * (DPX[j, i] + dpx)
-        py = py0 + 0.5 * (DPY[j, i] + dpy)
+        vb, pxb, pyb, dpx1, dpy1 = base
+        px0, py0 = pxb, pyb
+        resting = px0 == 0.0 and py0 == 0.0 and vb > 0.0
+        v_est = vb if resting else 0.5 * (vb + vs)
+        px = px0 + 0.5 * (dpx1 + dpx)
+        py = py0 + 0.5 * (dpy1 + dpy)
     else:
-        px0, py0 = PX[j, i], PY[j, i]
-        resting = px0 == 0.0 and py0 == 0.0 and V[j, i] > 0.0
-        v_est = V[j, i] if resting else vs
+        resting = px0 == 0.0 and py0 == 0.0 and v > 0.0
+        v_est = v if resting else vs
         px = px0 + dpx
         py = py0 + dpy
-        if order == 2:  # the final Heun stage needs this increment
-            DPX[j, i] = dpx
-            DPY[j, i] = dpy
-    if v_est * cth[j, i] < thr:
+    if v_est * cth < thr:
         px = 0.0
         py = 0.0
     elif kind != FRICTIONLESS:
-        px, py = apply_friction(
-            v_est, px0, py0, px, py, cth[j, i], gx[j, i], gy[j, i], dt, kind, pt
-        )
-    PX1[j, i] = px
-    PY1[j, i] = py
-    at_rest = PX[j, i] == 0.0 and PY[j, i] == 0.0 and px == 0.0 and py == 0.0
-    held[j, i] = 1 if at_rest else 0
+        px, py = apply_friction(v_est, px0, py0, px, py, cth, gx, gy, dt, kind, pt)
+    return px, py, dpx, dpy
 
 
 # -- passes 3 and 4: mass ---------------------------------------------------------------
-@njit(cache=True, inline="always", error_model="numpy")
-def _open(held, a, j, i):
-    """Whether the face to neighbour ``(j, i)`` carries mass (not both sides held)."""
-    return not (a == 1 and held[j, i] == 1)
+@njit(cache=True, forceinline=True, error_model="numpy")
+def _open(a, b):
+    """Whether a face carries mass: not both of its cells (held flags ``a, b``) held."""
+    return not (a == 1 and b == 1)
 
 
 def _outflow_factors(V, st, lo, hi, dt, dx, dy, XM, YM, held, fac):
@@ -414,16 +414,16 @@ def _outflow_factors(V, st, lo, hi, dt, dx, dy, XM, YM, held, fac):
             a = held[j, i]
             out = 0.0
             f = XM[j, i]
-            if f > 0.0 and _open(held, a, j, i + 1):
+            if f > 0.0 and _open(a, held[j, i + 1]):
                 out += f / dx
             f = XM[j, i - 1]
-            if f < 0.0 and _open(held, a, j, i - 1):
+            if f < 0.0 and _open(a, held[j, i - 1]):
                 out -= f / dx
             f = YM[j, i]
-            if f > 0.0 and _open(held, a, j + 1, i):
+            if f > 0.0 and _open(a, held[j + 1, i]):
                 out += f / dy
             f = YM[j - 1, i]
-            if f < 0.0 and _open(held, a, j - 1, i):
+            if f < 0.0 and _open(a, held[j - 1, i]):
                 out -= f / dy
             out *= dt
             fac[j, i] = 1.0 if out <= V[j, i] else V[j, i] / out
@@ -470,7 +470,7 @@ def _mass_update(
             cut = False
             f = XM[j, i]
             full -= f * rdx
-            if f != 0.0 and _open(held, a, j, i + 1):
+            if f != 0.0 and _open(a, held[j, i + 1]):
                 k = fac[j, i] if f > 0.0 else fac[j, i + 1]
                 cut = cut or k < 1.0
                 f *= k
@@ -479,7 +479,7 @@ def _mass_update(
                     leaving += f * dt * dy
             f = XM[j, i - 1]
             full += f * rdx
-            if f != 0.0 and _open(held, a, j, i - 1):
+            if f != 0.0 and _open(a, held[j, i - 1]):
                 k = fac[j, i - 1] if f > 0.0 else fac[j, i]
                 cut = cut or k < 1.0
                 f *= k
@@ -488,7 +488,7 @@ def _mass_update(
                     leaving -= f * dt * dy
             f = YM[j, i]
             full -= f * rdy
-            if f != 0.0 and _open(held, a, j + 1, i):
+            if f != 0.0 and _open(a, held[j + 1, i]):
                 k = fac[j, i] if f > 0.0 else fac[j + 1, i]
                 cut = cut or k < 1.0
                 f *= k
@@ -497,7 +497,7 @@ def _mass_update(
                     leaving += f * dt * dx
             f = YM[j - 1, i]
             full += f * rdy
-            if f != 0.0 and _open(held, a, j - 1, i):
+            if f != 0.0 and _open(a, held[j - 1, i]):
                 k = fac[j - 1, i] if f > 0.0 else fac[j, i]
                 cut = cut or k < 1.0
                 f *= k
@@ -544,7 +544,7 @@ def _mass_update(
         if final:
             lam_r[j] = lam
             ke_r[j] = ke
-            sp_r[j] = top
+            sp_r[j] = math.sqrt(top)
             arg_r[j] = arg
             mov_r[j] = moving
             bad_r[j] = bad
@@ -552,48 +552,56 @@ def _mass_update(
             rb[j] = last
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy")
 def measure_cell(row, i, v, px, py, c2, gx, gy, g, rdx, rdy):
     """Add wet cell ``i`` (``v > 0``) to a row's measures.
 
-    ``row`` = (CFL rate, kinetic energy, top speed along the bed, its column, moving
-    cells); returns the updated tuple. The CFL rate is ``(|u| + a)/dx + (|v| + a)/dy``
-    with ``a = sqrt(g c2 W)``, ``W = c2 v``; ``rdx, rdy`` are the reciprocal spacings.
+    ``row`` = (CFL rate, kinetic energy, top squared speed along the bed, its column,
+    moving cells); returns the updated tuple (the row's top speed is the square root
+    of its top squared speed: one root per row, not per cell). The CFL rate is
+    ``(|u| + a)/dx + (|v| + a)/dy`` with ``a = sqrt(g c2 W)``, ``W = c2 v``; ``rdx, rdy``
+    are the reciprocal spacings.
     """
-    lam, ke, top, arg, moving = row
+    lam, ke, top2, arg, moving = row
     ux = px / v
     uy = py / v
     a = math.sqrt(g * c2 * c2 * v)
     lam = max(lam, (abs(ux) + a) * rdx + (abs(uy) + a) * rdy)
     if px != 0.0 or py != 0.0:
         uz = gx * ux + gy * uy
-        w = math.sqrt(ux * ux + uy * uy + uz * uz)
+        w2 = ux * ux + uy * uy + uz * uz
         moving += 1
-        ke += 0.5 * v * w * w
-        if w > top:
-            top = w
+        ke += 0.5 * v * w2
+        if w2 > top2:
+            top2 = w2
             arg = i
-    return lam, ke, top, arg, moving
+    return lam, ke, top2, arg, moving
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def record_peak(v, px, py, cth, gx, gy, j, i, t, rho, arrival, hmax, smax, pmax, tarr):
-    """Peak thickness of core cell ``(j, i)`` holding ``v > 0``; peak speed, pressure ``ρv²``
-    and first arrival (time ``t``) where ``h >= arrival``."""
-    h = v * cth[j, i]
-    if h > hmax[j, i]:
-        hmax[j, i] = h
+@njit(cache=True, forceinline=True, error_model="numpy")
+def record_peak(v, px, py, cth, gx, gy, t, rho, arrival, peak):
+    """The peak values of a core cell holding ``v > 0`` at time ``t``.
+
+    ``peak`` = (thickness, speed, pressure ``ρv²``, first arrival) so far; returns them
+    updated: the thickness everywhere; speed, pressure and arrival (time ``t``) where
+    ``h >= arrival``. Scalars only (see :func:`_momentum`).
+    """
+    hmax, smax, pmax, tarr = peak
+    h = v * cth
+    if h > hmax:
+        hmax = h
     if h < arrival:  # films: no speed, pressure or arrival worth mapping
-        return
-    w = bed_speed(v, px, py, gx[j, i], gy[j, i])
-    if w > smax[j, i]:
-        smax[j, i] = w
-        pmax[j, i] = rho * w * w
-    if math.isnan(tarr[j, i]):
-        tarr[j, i] = t
+        return hmax, smax, pmax, tarr
+    w = bed_speed(v, px, py, gx, gy)
+    if w > smax:
+        smax = w
+        pmax = rho * w * w
+    if math.isnan(tarr):
+        tarr = t
+    return hmax, smax, pmax, tarr
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy")
 def bed_speed(V, PX, PY, gx, gy):
     """Speed along the bed from the map-projected momentum."""
     if V <= 0.0:
