@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN
+from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN, bed_at_face
 from runout.depthavg._stage import (
     bed_speed,
     mass_update,
@@ -36,9 +36,8 @@ PARALLEL_MIN_CELLS = 3000
 """On two or more threads, below this many active cells a step runs the serial twins.
 
 Waking the other threads costs tens of microseconds per kernel. On one thread the
-parallel kernels run at every size: Numba compiles a parallel loop body with its arrays
-marked non-aliasing, and the row sweep runs 1.7x faster that way than as the serial
-twin (measured on a 5000-cell front)."""
+serial twins run at every size (they are as fast as the parallel kernels there)."""
+
 
 # status codes returned by advance
 REACHED = 0
@@ -65,24 +64,43 @@ ACC_SIZE = 11
 # -- geometry --------------------------------------------------------------------------
 @njit(cache=True)
 def face_beds(z, st, zfx, zfy, j0, j1):
-    """Bed elevation at X and Y faces of rows ``j0 <= j < j1`` (walls take the open side)."""
-    NX = z.shape[1]
+    """Beds at the X and Y faces of rows ``j0 <= j < j1``.
+
+    ``[..., 0]``: the continuous bed at the face (a wall takes the open side's);
+    ``[..., 1]``: the hydrostatic face bed, the higher of the two cells' limited linear
+    beds at the face (:func:`~runout.depthavg._reconstruct.bed_at_face`). Both are
+    static (rebuilt where entrainment lowers the bed), so the face loops only read them.
+    """
+    NY, NX = z.shape
     for j in range(j0, j1):
         for i in range(NX - 1):
-            a, b = st[j, i] == CLOSED, st[j, i + 1] == CLOSED
-            zfx[j, i] = (
-                z[j, i + 1]
-                if a and not b
-                else (z[j, i] if b and not a else 0.5 * (z[j, i] + z[j, i + 1]))
+            im, ip = max(i - 1, 0), min(i + 2, NX - 1)
+            za, zb, zm, zp = z[j, i], z[j, i + 1], z[j, im], z[j, ip]
+            sa, sb, sm, sp = st[j, i], st[j, i + 1], st[j, im], st[j, ip]
+            zfx[j, i, 0] = _continuous_face_bed(za, sa, zb, sb)
+            zfx[j, i, 1] = max(
+                bed_at_face(za, sa, zm, sm, zb, sb, 1), bed_at_face(zb, sb, za, sa, zp, sp, -1)
             )
-        if j + 1 < z.shape[0]:
+        if j + 1 < NY:
+            jm, jp = max(j - 1, 0), min(j + 2, NY - 1)
             for i in range(NX):
-                a, b = st[j, i] == CLOSED, st[j + 1, i] == CLOSED
-                zfy[j, i] = (
-                    z[j + 1, i]
-                    if a and not b
-                    else (z[j, i] if b and not a else 0.5 * (z[j, i] + z[j + 1, i]))
+                za, zb, zm, zp = z[j, i], z[j + 1, i], z[jm, i], z[jp, i]
+                sa, sb, sm, sp = st[j, i], st[j + 1, i], st[jm, i], st[jp, i]
+                zfy[j, i, 0] = _continuous_face_bed(za, sa, zb, sb)
+                zfy[j, i, 1] = max(
+                    bed_at_face(za, sa, zm, sm, zb, sb, 1), bed_at_face(zb, sb, za, sa, zp, sp, -1)
                 )
+
+
+@njit(cache=True)
+def _continuous_face_bed(z0, s0, z1, s1):
+    """Mean bed of two cells; next to a wall, the open side's bed."""
+    a, b = s0 == CLOSED, s1 == CLOSED
+    if a and not b:
+        return z1
+    if b and not a:
+        return z0
+    return 0.5 * (z0 + z1)
 
 
 @njit(cache=True)
@@ -593,7 +611,7 @@ def advance(
         dt = min(dt, max_dt, t_stop - t)
         if t_stop - (t + dt) < 1e-12 * max(1.0, t_stop):
             dt = t_stop - t
-        par = threads == 1 or bounds[6] >= PARALLEL_MIN_CELLS
+        par = threads > 1 and bounds[6] >= PARALLEL_MIN_CELLS
         parts = threads if par else 1
         out = _stage(
             state, stage1, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
@@ -663,7 +681,7 @@ def advance(
                 status = AT_REST
                 break
     # the peaks of the last accepted state (each step records its starting state)
-    par = threads == 1 or bounds[6] >= PARALLEL_MIN_CELLS
+    par = threads > 1 and bounds[6] >= PARALLEL_MIN_CELLS
     if par:
         record_peaks(state[0], state[1], state[2], cth, gx, gy, st, lo, hi, t, rho, arrival,
                      peaks[0], peaks[1], peaks[2], peaks[3])  # fmt: skip

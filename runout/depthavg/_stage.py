@@ -34,7 +34,6 @@ from runout.depthavg._reconstruct import (
     CLOSED,
     CORE,
     OPEN,
-    bed_at_face,
     cell_slopes,
     cell_velocity,
     face_state,
@@ -135,21 +134,19 @@ def _wall_face(C0, C1, S0, S1, zf, g):
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
-def face_values(A, C0, C1, B, S0, S1, zf, g, thr):
+def face_values(C0, C1, S0, S1, zf, zs, g, thr):
     """Fluxes of the face between cells 0 (left) and 1 (right).
 
     Each cell comes as the tuple of :func:`_cell`: volume, bed, ``cos²θ``, ``cosθ``,
     status, velocities normal and tangential to the face, hydrostatic weight along the
-    face normal. Cell ``A`` is the left cell's other neighbour, ``B`` the right cell's
-    (for the beds at the face); ``S0, S1`` are the two cells' limited differences along
-    the face normal (:func:`~runout.depthavg._reconstruct.cell_slopes`).
+    face normal; ``S0, S1`` are the two cells' limited differences along the face
+    normal (:func:`~runout.depthavg._reconstruct.cell_slopes`), ``zf`` and ``zs`` the
+    continuous and the hydrostatic bed at the face (static, from the geometry).
     Returns the mass flux, the normal momentum flux seen by the left and by the right
     cell (with their half-cell bed sources) and the tangential momentum flux.
     """
-    _, za, _, _, sa, _, _, _ = A
     V0, z0, c20, cth0, s0, un0, ut0, b0 = C0
     V1, z1, c21, cth1, s1, un1, ut1, b1 = C1
-    _, zb, _, _, sb, _, _, _ = B
     if s0 != CORE and s1 != CORE:
         return 0.0, 0.0, 0.0, 0.0
     # two films (or dry cells) exchange nothing: otherwise round-off films diffuse a
@@ -158,7 +155,6 @@ def face_values(A, C0, C1, B, S0, S1, zf, g, thr):
         return 0.0, 0.0, 0.0, 0.0
     if s1 == CLOSED or s0 == CLOSED:
         return _wall_face(C0, C1, S0, S1, zf, g)
-    zs = max(bed_at_face(z0, s0, za, sa, z1, s1, 1), bed_at_face(z1, s1, z0, s0, zb, sb, -1))
     # A shoreline: a dry cell whose bed is above the wet cell's surface. The face bed is
     # raised to that surface, so that the wet side shows no depth there and a lake at
     # rest does not leak into the dry cell (the linear bed at the face may be lower).
@@ -209,7 +205,7 @@ def _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, b, order, g, thr, the
         S1 = cell_slopes(C1, C0, Cp, order, thr, theta)
         if order == 2:
             above[0, i], above[1, i], above[2, i], above[3, i] = S1
-        m, pl, pr, t = face_values(Cm, C0, C1, Cp, S0, S1, zfy[j, i], g, thr)
+        m, pl, pr, t = face_values(C0, C1, S0, S1, zfy[j, i, 0], zfy[j, i, 1], g, thr)
         fm[i], fl[i], fr[i], ft[i] = m, pl, pr, t
         if store:
             YM[j, i] = m
@@ -323,11 +319,11 @@ def sweep_rows(
             s1 = cell_slopes(c1, c0, cb, order, thr, theta)
             xm0, xpr0, xt0 = 0.0, 0.0, 0.0
             for i in range(la - 1, lb):
-                ca, c0, c1 = c0, c1, cb
+                c0, c1 = c1, cb
                 cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, i + 2)
                 s0 = s1
                 s1 = cell_slopes(c1, c0, cb, order, thr, theta)
-                xm, xpl, xpr, xt = face_values(ca, c0, c1, cb, s0, s1, zfx[j, i], g, thr)
+                xm, xpl, xpr, xt = face_values(c0, c1, s0, s1, zfx[j, i, 0], zfx[j, i, 1], g, thr)
                 XM[j, i] = xm
                 if i >= la and c0[4] == CORE:
                     if heun_final:
