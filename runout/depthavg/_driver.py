@@ -287,7 +287,8 @@ def _record_peaks_kernel(
             v = V[j, i]
             if st[j, i] == CORE and v > 0.0:
                 hmax[j, i], smax[j, i], pmax[j, i], tarr[j, i] = record_peak(
-                    v, PX[j, i], PY[j, i], cth[j, i], gx[j, i], gy[j, i], t, rho, arrival,
+                    v, PX[j, i] / v, PY[j, i] / v, cth[j, i], gx[j, i], gy[j, i], t, rho,
+                    arrival,
                     (hmax[j, i], smax[j, i], pmax[j, i], tarr[j, i]),
                 )  # fmt: skip
 

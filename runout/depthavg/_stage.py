@@ -84,11 +84,14 @@ def _prepare(
                 V1[j, i] = v
                 PX1[j, i] = px
                 PY1[j, i] = py
-            UX[j, i] = cell_velocity(v, px, cth[j, i], thr)
-            UY[j, i] = cell_velocity(v, py, cth[j, i], thr)
+            ux = cell_velocity(v, px, cth[j, i], thr)
+            uy = cell_velocity(v, py, cth[j, i], thr)
+            UX[j, i] = ux
+            UY[j, i] = uy
+            # films carry no momentum, so their zero velocity is also their speed
             if record and v > 0.0 and st[j, i] == CORE:
                 hmax[j, i], smax[j, i], pmax[j, i], tarr[j, i] = record_peak(
-                    v, px, py, cth[j, i], gx[j, i], gy[j, i], t, rho, arrival,
+                    v, ux, uy, cth[j, i], gx[j, i], gy[j, i], t, rho, arrival,
                     (hmax[j, i], smax[j, i], pmax[j, i], tarr[j, i]),
                 )  # fmt: skip
         if j < 1 or j > NY - 2:
@@ -575,8 +578,8 @@ def measure_cell(row, i, v, px, py, c2, gx, gy, g, rdx, rdy):
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
-def record_peak(v, px, py, cth, gx, gy, t, rho, arrival, peak):
-    """The peak values of a core cell holding ``v > 0`` at time ``t``.
+def record_peak(v, ux, uy, cth, gx, gy, t, rho, arrival, peak):
+    """The peak values of a core cell holding ``v > 0`` at velocity ``(ux, uy)`` at time ``t``.
 
     ``peak`` = (thickness, speed, pressure ``ρv²``, first arrival) so far; returns them
     updated: the thickness everywhere; speed, pressure and arrival (time ``t``) where
@@ -588,7 +591,7 @@ def record_peak(v, px, py, cth, gx, gy, t, rho, arrival, peak):
         hmax = h
     if h < arrival:  # films: no speed, pressure or arrival worth mapping
         return hmax, smax, pmax, tarr
-    w = bed_speed(v, px, py, gx, gy)
+    w = speed_along_bed(ux, uy, gx, gy)
     if w > smax:
         smax = w
         pmax = rho * w * w
@@ -602,8 +605,12 @@ def bed_speed(V, PX, PY, gx, gy):
     """Speed along the bed from the map-projected momentum."""
     if V <= 0.0:
         return 0.0
-    ux = PX / V
-    uy = PY / V
+    return speed_along_bed(PX / V, PY / V, gx, gy)
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def speed_along_bed(ux, uy, gx, gy):
+    """Speed along the bed from the map-projected velocity and the bed gradient."""
     uz = gx * ux + gy * uy
     return math.sqrt(ux * ux + uy * uy + uz * uz)
 

@@ -1,12 +1,13 @@
 """The parallel kernels against the serial twins.
 
 On two threads the driver runs the serial twins below :data:`PARALLEL_MIN_CELLS`
-active cells and the row-chunked parallel kernels above (on one thread, the parallel
-kernels always). A wide channel whose rows all carry the same 1-D dam break must
+active cells and the row-chunked parallel kernels above (on one thread, the serial
+twins always). A wide channel whose rows all carry the same 1-D dam break must
 reproduce, in every row, the one-row channel run on two threads (serial twins) to
-round-off, on one and on two threads: this catches lost writes in parallel regions,
-chunk-boundary errors of the row sweep and a wrong CFL measure (the time steps would
-differ).
+round-off, on one and on two threads: on two threads this catches lost writes in
+parallel regions, chunk-boundary errors of the row sweep (its row buffers and the
+y slopes carried from row to row) and a wrong CFL measure (the time steps would
+differ); on one thread, errors of the serial sweep over many rows.
 """
 
 from __future__ import annotations
