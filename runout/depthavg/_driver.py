@@ -140,11 +140,18 @@ def cell_geometry(z, st, dx, dy, c2, cth, gx, gy, j0, j1):
 
 # -- ghosts ----------------------------------------------------------------------------
 @njit(cache=True)
-def fill_ghosts(V, PX, PY, ghosts):
-    """Copy states into open (outflow only) and looped ghost nodes."""
+def fill_ghosts(V, PX, PY, ghosts, j0, j1):
+    """Copy states into the open (outflow only) and looped ghost nodes of rows ``j0:j1``.
+
+    Only ghosts that a stage can read need to be current: those within the stencil
+    (two cells) of an active cell, so in the active rows widened by that much. A ghost
+    farther away may hold an old copy; it is refreshed before it can be read.
+    """
     gj, gi, sj, si, gtype, nj, ni = ghosts
     for k in range(gj.size):
         a, b, c, d = gj[k], gi[k], sj[k], si[k]
+        if a < j0 or a >= j1:
+            continue
         V[a, b] = V[c, d]
         PX[a, b] = PX[c, d]
         PY[a, b] = PY[c, d]
@@ -166,9 +173,9 @@ def fill_looped_flags(held, fac, ghosts):
 
 
 # -- whole-step helpers ----------------------------------------------------------------
-def _copy3_kernel(a0, a1, a2, b0, b1, b2, lo, hi, pad):
-    NY, NX = a0.shape
-    for j in prange(NY):
+def _copy3_kernel(a0, a1, a2, b0, b1, b2, lo, hi, j0, j1, pad):
+    NX = a0.shape[1]
+    for j in prange(j0, j1):
         a, b = window(lo, hi, j, pad, NX)
         for i in range(a, b):
             b0[j, i] = a0[j, i]
@@ -180,16 +187,18 @@ _copy3, _copy3_serial = parallel_and_serial(_copy3_kernel)
 
 
 @njit(cache=True)
-def copy_active(src, dst, lo, hi, pad, parallel=True):
+def copy_active(src, dst, lo, hi, j0, j1, pad, parallel=True):
     """``dst = src`` (tuples of three rasters) over the active cells widened by ``pad``.
+
+    Rows ``j0 <= j < j1`` must contain them.
 
     (Parallel kernels take arrays, not tuples: writes through a tuple unpacked
     inside a Numba parfor are lost.)
     """
     if parallel:
-        _copy3(src[0], src[1], src[2], dst[0], dst[1], dst[2], lo, hi, pad)
+        _copy3(src[0], src[1], src[2], dst[0], dst[1], dst[2], lo, hi, j0, j1, pad)
     else:
-        _copy3_serial(src[0], src[1], src[2], dst[0], dst[1], dst[2], lo, hi, pad)
+        _copy3_serial(src[0], src[1], src[2], dst[0], dst[1], dst[2], lo, hi, j0, j1, pad)
 
 
 @njit(cache=True)
@@ -317,14 +326,21 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, parallel=True, scan=T
 
     Only the previous active columns can hold material, except inflow nodes, which
     are added explicitly. With ``scan=False`` the occupied columns ``ra, rb`` were
-    already measured (by the final stage of the step). ``bounds`` = (first row, last
+    already measured (by the final stage of the step, in the active rows only: the
+    others, where nothing can be, are cleared here). ``bounds`` = (first row, last
     row + 1, jmin, jmax, imin, imax, active cell count, then the window touched since
     the fields were last written: row from, row to, column from, column to).
     """
+    NY = V.shape[0]
     if scan and parallel:
         _row_extents(V, lo, hi, ra, rb)
     elif scan:
         _row_extents_serial(V, lo, hi, ra, rb)
+    else:
+        for j in range(NY):
+            if j < bounds[0] or j >= bounds[1]:
+                ra[j] = 0
+                rb[j] = 0
     nj, ni = inflow[0], inflow[1]
     for m in range(nj.size):
         j, i = nj[m], ni[m]
@@ -336,7 +352,6 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, parallel=True, scan=T
                 ra[j] = min(ra[j], i)
                 rb[j] = max(rb[j], i + 1)
     jmin, jmax, imin, imax = bounds[2], bounds[3], bounds[4], bounds[5]
-    NY = V.shape[0]
     for j in range(NY):
         a, b = 1 << 60, -1
         for k in range(max(0, j - halo), min(NY, j + halo + 1)):
@@ -364,6 +379,15 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, parallel=True, scan=T
     bounds[0] = max(first, 0)
     bounds[1] = max(last, 0)
     bounds[6] = count
+
+
+@njit(cache=True)
+def _row_max(values, r0, r1):
+    """Largest of ``values[r0:r1]`` (non-negative measures; 0 for no rows)."""
+    top = 0.0
+    for j in range(r0, r1):
+        top = max(top, values[j])
+    return top
 
 
 @njit(cache=True)
@@ -494,21 +518,24 @@ def _stage(
     XM, YM = faces
     held, fac, outflow, DPX, DPY, UX, UY, BX, BY = work
     lo, hi, ra, rb, bounds = active
-    fill_ghosts(V, PX, PY, ghosts)
+    NY = V.shape[0]
+    r0, r1 = bounds[0], bounds[1]  # the rows with active cells
+    w0, w1 = max(0, r0 - 2), min(NY, r1 + 2)  # and with the first pass's window
+    fill_ghosts(V, PX, PY, ghosts, max(0, r0 - 3), r1 + 3)
     record = not heun_final  # the first stage's source is the accepted state at time t
     hmax, smax, pmax, tarr = peaks
     if parallel:
         prepare(
-            V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, g, thr, True, V1, PX1, PY1,
+            V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, w0, w1, g, thr, True, V1, PX1, PY1,
             UX, UY, BX, BY, record, t, rho, arrival, hmax, smax, pmax, tarr,
         )  # fmt: skip
     else:
         prepare_serial(
-            V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, g, thr, True, V1, PX1, PY1,
+            V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, w0, w1, g, thr, True, V1, PX1, PY1,
             UX, UY, BX, BY, record, t, rho, arrival, hmax, smax, pmax, tarr,
         )  # fmt: skip
     chunks = np.empty(parts + 1, dtype=np.int64)
-    split_rows(lo, hi, bounds[0], bounds[1], parts, chunks)
+    split_rows(lo, hi, r0, r1, parts, chunks)
     buffers = np.zeros((parts, 16, V.shape[1]))
     if parallel:
         sweep(
@@ -524,23 +551,23 @@ def _stage(
         )  # fmt: skip
     fill_looped_flags(held, fac, ghosts)
     if parallel:
-        outflow_factors(V, st, lo, hi, dt, dx, dy, XM, YM, held, fac)
+        outflow_factors(V, st, lo, hi, r0, r1, dt, dx, dy, XM, YM, held, fac)
     else:
-        outflow_factors_serial(V, st, lo, hi, dt, dx, dy, XM, YM, held, fac)
+        outflow_factors_serial(V, st, lo, hi, r0, r1, dt, dx, dy, XM, YM, held, fac)
     fill_looped_flags(held, fac, ghosts)
     if parallel:
         mass_update(
-            V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
+            V, st, lo, hi, r0, r1, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
             final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
             rows[4], rows[5], ra, rb,
         )  # fmt: skip
     else:
         mass_update_serial(
-            V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
+            V, st, lo, hi, r0, r1, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
             final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
             rows[4], rows[5], ra, rb,
         )  # fmt: skip
-    return outflow.sum()
+    return outflow[r0:r1].sum()
 
 
 @njit(cache=True)
@@ -614,6 +641,7 @@ def advance(
             dt = t_stop - t
         par = threads > 1 and bounds[6] >= PARALLEL_MIN_CELLS
         parts = threads if par else 1
+        r0, r1 = bounds[0], bounds[1]  # the rows the stages update and measure
         out = _stage(
             state, stage1, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
             order, g, thr, theta, kind, params, False, order == 1, par, parts,
@@ -628,7 +656,7 @@ def advance(
             )  # fmt: skip
             out = 0.5 * (out + out2)
             new = stage2
-        for j in range(lam_r.size):
+        for j in range(r0, r1):
             if bad_r[j] >= 0:
                 where[0] = j
                 where[1] = bad_r[j]
@@ -636,9 +664,9 @@ def advance(
                 break
         if status >= 0:
             break
-        ke = ke_r.sum() * cell_area
+        ke = ke_r[r0:r1].sum() * cell_area
         if ke > energy_budget + g * acc[ACC_ENERGY_IN]:
-            j = int(np.argmax(sp_r))
+            j = r0 + int(np.argmax(sp_r[r0:r1]))
             where[0] = j
             where[1] = arg_r[j]
             acc[ACC_KINETIC] = ke
@@ -646,7 +674,7 @@ def advance(
             break
         # the step is accepted
         acc[ACC_COURANT] = max(acc[ACC_COURANT], dt * lam)
-        copy_active(new, state, lo, hi, 0, par)
+        copy_active(new, state, lo, hi, r0, r1, 0, par)
         acc[ACC_OUTFLOW] += out
         add_inflows(state[0], z, c2, inflow, t, t + dt, cell_area, zmin, acc)
         if entrainment > 0.0:
@@ -663,16 +691,16 @@ def advance(
         t += dt
         steps += 1
         update_active(state[0], lo, hi, halo, ra, rb, bounds, inflow, par, False)
-        acc[ACC_LAMBDA] = max(lam_r.max(), inflow_rate(state, c2, inflow, g, dx, dy))
+        acc[ACC_LAMBDA] = max(_row_max(lam_r, r0, r1), inflow_rate(state, c2, inflow, g, dx, dy))
         acc[ACC_KINETIC] = ke
         acc[ACC_PEAK_KINETIC] = max(acc[ACC_PEAK_KINETIC], ke)
-        top = sp_r.max()
+        top = _row_max(sp_r, r0, r1)
         acc[ACC_MAX_SPEED] = top
         acc[ACC_PEAK_SPEED] = max(acc[ACC_PEAK_SPEED], top)
         # at rest: no cell moved in two consecutive steps (a fixed point: every cell
         # held, every face locked); everything slower than rest_speed after moving; or
         # the kinetic energy below stop_fraction of its peak
-        acc[ACC_STILL_STEPS] = acc[ACC_STILL_STEPS] + 1.0 if mov_r.sum() == 0 else 0.0
+        acc[ACC_STILL_STEPS] = acc[ACC_STILL_STEPS] + 1.0 if mov_r[r0:r1].sum() == 0 else 0.0
         if rest_speed >= 0.0 and t >= inflow_end:
             if (
                 acc[ACC_STILL_STEPS] >= 2.0

@@ -61,18 +61,19 @@ def window(lo, hi, j, pad, NX):
 
 
 def _prepare(
-    V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, g, thr, copy, V1, PX1, PY1, UX, UY, BX, BY,
-    record, t, rho, arrival, hmax, smax, pmax, tarr,
+    V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, j0, j1, g, thr, copy, V1, PX1, PY1,
+    UX, UY, BX, BY, record, t, rho, arrival, hmax, smax, pmax, tarr,
 ):  # fmt: skip
     """Pass 1: ``dst = src`` (if ``copy``; where pass 4 does not write), velocities and weights.
 
-    Over the active window widened by two cells (the second-order stencil). With
+    Over the active window widened by two cells (the second-order stencil; rows
+    ``j0 <= j < j1`` contain it). With
     ``record`` the source state (the accepted state at time ``t``) also updates the
     peak fields: peak thickness everywhere; peak speed, pressure ``ρv²`` and first
     arrival where ``h >= arrival``.
     """
     NY, NX = V.shape
-    for j in prange(NY):
+    for j in prange(j0, j1):
         a, b = window(lo, hi, j, 2, NX)
         for i in range(a, b):
             v = V[j, i]
@@ -403,10 +404,10 @@ def _open(a, b):
     return not (a == 1 and b == 1)
 
 
-def _outflow_factors(V, st, lo, hi, dt, dx, dy, XM, YM, held, fac):
-    """Pass 3: fraction of its outgoing mass flux each cell can deliver."""
+def _outflow_factors(V, st, lo, hi, j0, j1, dt, dx, dy, XM, YM, held, fac):
+    """Pass 3: fraction of its outgoing mass flux each cell can deliver (active rows ``j0:j1``)."""
     NY = V.shape[0]
-    for j in prange(1, NY - 1):
+    for j in prange(max(j0, 1), min(j1, NY - 1)):
         for i in range(lo[j], hi[j]):
             if st[j, i] != CORE:
                 continue
@@ -429,7 +430,7 @@ def _outflow_factors(V, st, lo, hi, dt, dx, dy, XM, YM, held, fac):
 
 
 def _mass_update(
-    V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
+    V, st, lo, hi, j0, j1, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
     final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, ra, rb,
 ):  # fmt: skip
     """Pass 4: new volumes; films below the threshold keep their mass but no momentum.
@@ -438,17 +439,17 @@ def _mass_update(
     the momentum of pass 2 was built for the uncut fluxes; it is rescaled to the
     volume that actually arrived, keeping the velocity of pass 2, so that a cell next
     to a draining one does not receive momentum without the mass that carries it.
-    ``outflow[j]`` receives the volume (m³) that left row ``j`` through open boundaries.
+    Rows ``j0 <= j < j1`` (those with active cells) are updated; ``outflow[j]``
+    receives the volume (m³) that left row ``j`` through open boundaries.
 
     The ``final`` stage of a step (with Heun's average ``(Vb + V1)/2`` if
     ``heun_final``) also measures the new state per row (CFL rate,
     kinetic energy, top speed and its column, moving cells, first non-finite column)
-    and the occupied columns ``ra[j]:rb[j]`` (``V1 > 0``). (Arrays, not a tuple: writes
-    through a tuple unpacked inside a Numba parfor are lost.)
+    and the occupied columns ``ra[j]:rb[j]`` (``V1 > 0``) of rows ``j0:j1``. (Arrays,
+    not a tuple: writes through a tuple unpacked inside a Numba parfor are lost.)
     """
-    NY = V.shape[0]
     rdx, rdy = 1.0 / dx, 1.0 / dy
-    for j in prange(NY):
+    for j in prange(j0, j1):
         leaving = 0.0
         lam = 0.0
         ke = 0.0
