@@ -6,10 +6,12 @@
    faces do not recompute them, and (first stage) records the peak fields of the
    accepted state the step starts from.
 2. :func:`sweep` — rows in chunks (one per thread); every face touching an active
-   cell is computed once (x faces rolling along the row, y faces carried from row to
-   row in a buffer), and each active cell gathers its momentum fluxes, applies the
-   basal resistance and marks itself *held* when it was and stays exactly at rest.
-   Only the mass fluxes are stored.
+   cell is computed once (x faces rolling along the row, y faces a row at a time into
+   buffers; at second order each cell's limited slopes once per axis), and each
+   active cell gathers its momentum fluxes, applies the basal resistance and marks
+   itself *held* when it was and stays exactly at rest. Only the mass fluxes are
+   stored. The face and momentum helpers take scalars, never arrays (see
+   :func:`_momentum`).
 3. :func:`outflow_factors` — the share of its outflow each cell can actually deliver
    (< 1 only if it would otherwise go negative).
 4. :func:`mass_update` — every cell gathers its mass fluxes, scaled by the donor's
@@ -314,9 +316,9 @@ def sweep_rows(
         pa, pb = a, b
         la, lb = lo[j], hi[j]
         if la < lb:
-            # the x stencil rolls along the row: cells i - 1, i, i + 1 and the slopes of
-            # i and i + 1 are kept, and only i + 2 is loaded per face (i|i + 1); the
-            # first face, la - 1|la, updates no cell
+            # the x stencil rolls along the row: cells i and i + 1 and their slopes are
+            # kept, and only cell i + 2 is loaded (for the slopes of i + 1) per face
+            # i|i + 1; the first face, la - 1|la, updates no cell
             c0 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 2)
             c1 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 1)
             cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, la)
@@ -368,8 +370,9 @@ def _momentum(
     face) of the mass fluxes along x and y, ``dnx, dty`` those of the x momentum
     through x and y faces, ``dny, dtx`` those of the y momentum through y and x faces.
     Returns the new momentum and the explicit increments of this stage. Scalars only:
-    Numba would count references to every array argument of a helper inlined in the
-    face loop (two atomic operations per array per cell).
+    for a helper that takes arrays and has branches, Numba keeps a reference-count
+    increment and decrement per array argument and call, which in the face loop cost
+    more than the whole momentum update.
     """
     vs = v - dt * (dmx * rdx + dmy * rdy)
     dpx = -dt * (dnx * rdx + dty * rdy)
