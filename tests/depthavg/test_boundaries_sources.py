@@ -42,6 +42,37 @@ def test_looped_channel_is_translation_invariant_and_conservative():
     np.testing.assert_allclose(np.roll(a, 20), b, atol=1e-11)
 
 
+def test_a_release_crosses_a_looped_boundary_it_started_far_from():
+    """Dam-break fronts from a release far from the looped edges run through them.
+
+    The ghost rows are out of the active set's reach at the start (so the solver does
+    not refresh them) and are crossed later: exact mass, and shifting the start by 32
+    rows, so that the release straddles the looped edge, shifts the result.
+    """
+
+    def run(shift):
+        grid = RasterModelGrid((66, 5), xy_spacing=0.5)
+        grid.add_zeros("topographic__elevation", at="node")
+        h = grid.add_zeros("flow__thickness", at="node")
+        grid.set_looped_boundaries(True, False)
+        grid.status_at_node[grid.nodes_at_left_edge] = grid.BC_NODE_IS_CLOSED
+        grid.status_at_node[grid.nodes_at_right_edge] = grid.BC_NODE_IS_CLOSED
+        rows = np.arange(66)[:, None] * np.ones((1, 5), dtype=int)
+        core = (grid.status_at_node == grid.BC_NODE_IS_CORE).reshape(66, 5)
+        released = core & ((rows - 1 - shift) % 64 >= 28) & ((rows - 1 - shift) % 64 < 36)
+        h[released.ravel()] = 1.0
+        flow = DepthAveragedFlow(grid, Frictionless(), order=2)
+        volume = flow.total_volume()
+        flow.run_until(3.0, stop_at_rest=False)
+        assert abs(flow.total_volume() - volume) <= 1e-13 * volume
+        return grid.at_node["flow__thickness"].reshape(66, 5)[1:-1, 1:-1]
+
+    a = run(0)
+    assert np.all(a[[0, -1]] > 0.0)  # the fronts reached the looped edges
+    b = run(32)  # the release now straddles the looped edge
+    np.testing.assert_allclose(np.roll(a, 32, axis=0), b, atol=1e-11)
+
+
 def test_open_boundary_lets_material_out_and_counts_it():
     grid = RasterModelGrid((3, 62), xy_spacing=1.0)
     grid.add_field("topographic__elevation", -0.3 * grid.x_of_node, at="node")
