@@ -17,6 +17,7 @@ from numba import njit, prange
 from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN, bed_at_face
 from runout.depthavg._stage import (
     bed_speed,
+    empty_row,
     mass_update,
     mass_update_serial,
     measure_cell,
@@ -26,6 +27,7 @@ from runout.depthavg._stage import (
     prepare_serial,
     record_peak,
     split_rows,
+    store_row,
     sweep,
     sweep_serial,
     window,
@@ -254,11 +256,7 @@ def _measure_kernel(
     NY = V.shape[0]
     rdx, rdy = 1.0 / dx, 1.0 / dy
     for j in prange(NY):
-        lam = 0.0
-        ke = 0.0
-        top = 0.0
-        arg = -1
-        moving = 0
+        row = empty_row()
         bad = -1
         for i in range(lo[j], hi[j]):
             if st[j, i] != CORE:
@@ -272,15 +270,8 @@ def _measure_kernel(
                 continue
             if v <= 0.0:
                 continue
-            lam, ke, top, arg, moving = measure_cell(
-                (lam, ke, top, arg, moving), i, v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy
-            )
-        lam_r[j] = lam
-        ke_r[j] = ke
-        sp_r[j] = math.sqrt(top)
-        arg_r[j] = arg
-        mov_r[j] = moving
-        bad_r[j] = bad
+            row = measure_cell(row, i, v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy)
+        store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)
 
 
 _measure, _measure_serial = parallel_and_serial(_measure_kernel)

@@ -454,11 +454,7 @@ def _mass_update(
     rdx, rdy = 1.0 / dx, 1.0 / dy
     for j in prange(j0, j1):
         leaving = 0.0
-        lam = 0.0
-        ke = 0.0
-        top = 0.0
-        arg = -1
-        moving = 0
+        row = empty_row()
         bad = -1
         first, last = hi[j], lo[j]
         for i in range(lo[j], hi[j]):
@@ -540,19 +536,31 @@ def _mass_update(
                 continue
             first = min(first, i)
             last = i + 1
-            lam, ke, top, arg, moving = measure_cell(
-                (lam, ke, top, arg, moving), i, v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy
-            )
+            row = measure_cell(row, i, v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy)
         outflow[j] = leaving
         if final:
-            lam_r[j] = lam
-            ke_r[j] = ke
-            sp_r[j] = math.sqrt(top)
-            arg_r[j] = arg
-            mov_r[j] = moving
-            bad_r[j] = bad
+            store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)
             ra[j] = first
             rb[j] = last
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def empty_row():
+    """The measures of a row before any cell: see :func:`measure_cell`."""
+    return 0.0, 0.0, 0.0, -1, 0
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r):
+    """Row ``j``'s measures (:func:`measure_cell`) and first non-finite column ``bad``
+    into the per-row arrays; the top speed is the root of the top squared speed."""
+    lam, ke, top2, arg, moving = row
+    lam_r[j] = lam
+    ke_r[j] = ke
+    sp_r[j] = math.sqrt(top2)
+    arg_r[j] = arg
+    mov_r[j] = moving
+    bad_r[j] = bad
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
