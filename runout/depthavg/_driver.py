@@ -16,6 +16,7 @@ from numba import njit, prange
 
 from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN, bed_at_face
 from runout.depthavg._stage import (
+    BUFFER_ROWS,
     bed_speed,
     empty_row,
     mass_update,
@@ -68,8 +69,8 @@ ACC_SIZE = 11
 def face_beds(z, st, zfx, zfy, j0, j1):
     """Beds at the X and Y faces of rows ``j0 <= j < j1``.
 
-    ``[..., 0]``: the continuous bed at the face (a wall takes the open side's);
-    ``[..., 1]``: the hydrostatic face bed, the higher of the two cells' limited linear
+    ``[0]``: the continuous bed at the face (a wall takes the open side's);
+    ``[1]``: the hydrostatic face bed, the higher of the two cells' limited linear
     beds at the face (:func:`~runout.depthavg._reconstruct.bed_at_face`). Both are
     static (rebuilt where entrainment lowers the bed), so the face loops only read them.
     """
@@ -79,8 +80,8 @@ def face_beds(z, st, zfx, zfy, j0, j1):
             im, ip = max(i - 1, 0), min(i + 2, NX - 1)
             za, zb, zm, zp = z[j, i], z[j, i + 1], z[j, im], z[j, ip]
             sa, sb, sm, sp = st[j, i], st[j, i + 1], st[j, im], st[j, ip]
-            zfx[j, i, 0] = _continuous_face_bed(za, sa, zb, sb)
-            zfx[j, i, 1] = max(
+            zfx[0, j, i] = _continuous_face_bed(za, sa, zb, sb)
+            zfx[1, j, i] = max(
                 bed_at_face(za, sa, zm, sm, zb, sb, 1), bed_at_face(zb, sb, za, sa, zp, sp, -1)
             )
         if j + 1 < NY:
@@ -88,8 +89,8 @@ def face_beds(z, st, zfx, zfy, j0, j1):
             for i in range(NX):
                 za, zb, zm, zp = z[j, i], z[j + 1, i], z[jm, i], z[jp, i]
                 sa, sb, sm, sp = st[j, i], st[j + 1, i], st[jm, i], st[jp, i]
-                zfy[j, i, 0] = _continuous_face_bed(za, sa, zb, sb)
-                zfy[j, i, 1] = max(
+                zfy[0, j, i] = _continuous_face_bed(za, sa, zb, sb)
+                zfy[1, j, i] = max(
                     bed_at_face(za, sa, zm, sm, zb, sb, 1), bed_at_face(zb, sb, za, sa, zp, sp, -1)
                 )
 
@@ -527,7 +528,7 @@ def _stage(
         )  # fmt: skip
     chunks = np.empty(parts + 1, dtype=np.int64)
     split_rows(lo, hi, r0, r1, parts, chunks)
-    buffers = np.zeros((parts, 16, V.shape[1]))
+    buffers = np.zeros((parts, BUFFER_ROWS, V.shape[1]))
     if parallel:
         sweep(
             V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,

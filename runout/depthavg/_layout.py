@@ -118,7 +118,8 @@ class Geometry:
     """Bed rasters of the kernels.
 
     ``zfx`` and ``zfy`` hold per X and Y face the continuous and the hydrostatic face
-    bed (last axis; see :func:`~runout.depthavg._driver.face_beds`).
+    bed (first axis: two planes, so that the face loops read them contiguously; see
+    :func:`~runout.depthavg._driver.face_beds`).
     """
 
     z: np.ndarray
@@ -154,8 +155,8 @@ def build_geometry(layout: Layout, elevation: np.ndarray, dx: float, dy: float) 
     cth = np.ones((NY, NX))
     gx = np.zeros((NY, NX))
     gy = np.zeros((NY, NX))
-    zfx = np.zeros((NY, NX - 1, 2))
-    zfy = np.zeros((NY - 1, NX, 2))
+    zfx = np.zeros((2, NY, NX - 1))
+    zfy = np.zeros((2, NY - 1, NX))
     face_beds(z, st, zfx, zfy, 0, NY)
     cell_geometry(z, st, float(dx), float(dy), c2, cth, gx, gy, 0, NY)
     for a in (c2, cth, gx, gy):

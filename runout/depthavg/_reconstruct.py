@@ -135,36 +135,57 @@ def hydrostatic_weight(Vc, zc, c2c, sc, speed2, Vm, zm, c2m, sm, Vp, zp, c2p, sp
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
-def cell_slopes(C, M, P, order, thr, theta):
-    """Limited differences of a cell along one axis (second order; zeros at first).
+def _minmod_select(a, b, theta):
+    """:func:`minmod3` without branches (both signs computed, one selected)."""
+    c = 0.5 * (a + b)
+    up = min(theta * a, c, theta * b)
+    down = max(theta * a, c, theta * b)
+    limited = up if a > 0.0 else down
+    return 0.0 if a * b <= 0.0 else limited
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def cell_slopes(C, M, P, thr, theta):
+    """Limited differences of a cell along one axis (second order).
 
     ``C`` is the cell, ``M`` and ``P`` its neighbours behind and ahead along the axis,
     each the tuple (volume, bed, ``cos²θ``, ``cosθ``, status, velocity normal and
     tangential to the faces, hydrostatic weight). Returns the limited differences of the
     pressure depth, the surface and the two velocities (these two zero for films). A
     cell's slopes along an axis serve both of its faces on that axis, so they are
-    computed once per cell.
+    computed once per cell. Branch-free, so that the loops over a row vectorise: a
+    closed neighbour mirrors the cell (its velocity normal to the faces reversed), and
+    a dry neighbour above the cell's surface counts as level with it.
     """
-    if order != 2:
-        return 0.0, 0.0, 0.0, 0.0
     Vc, zc, c2c, cthc, sc, un, ut, _ = C
-    Wc = c2c * Vc
-    if Wc <= 0.0 or sc == OPEN:
-        return 0.0, 0.0, 0.0, 0.0
     Vm, zm, c2m, _, sm, unm, utm, _ = M
     Vp, zp, c2p, _, sp, unp, utp, _ = P
+    Wc = c2c * Vc
     eta = zc + Wc
-    _, Wm, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
-    _, Wp, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
-    dW = _limited(Wc, Wm, Wp, theta)
-    de = _limited(eta, etam, etap, theta)
-    if Vc * cthc < thr:
-        return dW, de, 0.0, 0.0
-    if sm == CLOSED:
-        unm, utm = -un, ut
-    if sp == CLOSED:
-        unp, utp = -un, ut
-    return dW, de, _limited(un, unm, unp, theta), _limited(ut, utm, utp, theta)
+    Wm = c2m * Vm
+    Wp = c2p * Vp
+    closed_m = sm == CLOSED
+    closed_p = sp == CLOSED
+    etam = eta if closed_m else ((zm + Wm) if Wm > 0.0 else min(zm, eta))
+    etap = eta if closed_p else ((zp + Wp) if Wp > 0.0 else min(zp, eta))
+    Wm = Wc if closed_m else Wm
+    Wp = Wc if closed_p else Wp
+    unm = -un if closed_m else unm
+    utm = ut if closed_m else utm
+    unp = -un if closed_p else unp
+    utp = ut if closed_p else utp
+    dW = _minmod_select(Wc - Wm, Wp - Wc, theta)
+    de = _minmod_select(eta - etam, etap - eta, theta)
+    dun = _minmod_select(un - unm, unp - un, theta)
+    dut = _minmod_select(ut - utm, utp - ut, theta)
+    flat = Wc <= 0.0 or sc == OPEN
+    film = flat or Vc * cthc < thr
+    return (
+        0.0 if flat else dW,
+        0.0 if flat else de,
+        0.0 if film else dun,
+        0.0 if film else dut,
+    )
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -173,18 +194,16 @@ def face_state(Vc, zc, c2c, unc, utc, beta, slopes, zf, zs, side):
 
     The cell's volume ``V``, bed ``z``, pressure factor ``c2``, the velocities normal
     (``un``) and tangential (``ut``) to the face (zero for films), its hydrostatic
-    weight ``beta`` and its limited differences along the axis (:func:`cell_slopes`).
-    ``zf`` is the continuous bed at the face, ``zs`` the hydrostatic face bed (the
-    higher of the two cells' beds at the face). All arguments are scalars, so that the
-    compiler inlines the function into the face loops.
+    weight ``beta`` and its limited differences along the axis (:func:`cell_slopes`;
+    zeros at first order). ``zf`` is the continuous bed at the face, ``zs`` the
+    hydrostatic face bed (the higher of the two cells' beds at the face). All
+    arguments are scalars and there are no branches, so that the face loops vectorise.
 
     Returns
     -------
     W_f, z_eff, u_n, u_t : float
     """
     Wc = c2c * Vc
-    if Wc <= 0.0:
-        return 0.0, zf, 0.0, 0.0
     dW, de, dun, dut = slopes
     half = 0.5 * side
     Wd = Wc + half * dW
@@ -195,4 +214,5 @@ def face_state(Vc, zc, c2c, unc, utc, beta, slopes, zf, zs, side):
     W_hydro = eta - z_hydro
     Wf = beta * W_hydro + (1.0 - beta) * Wd
     z_eff = beta * z_hydro + (1.0 - beta) * zf
-    return Wf, z_eff, un, ut
+    dry = Wc <= 0.0
+    return (0.0 if dry else Wf), (zf if dry else z_eff), (0.0 if dry else un), (0.0 if dry else ut)

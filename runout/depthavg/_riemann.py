@@ -46,37 +46,33 @@ def hll_flux(WL, uL, vL, WR, uR, vR, c2, g):
     mass, momentum_normal, momentum_tangential : float
         Fluxes per unit face width (m²/s and m³/s²).
     """
-    if WL <= 0.0 and WR <= 0.0:
-        return 0.0, 0.0, 0.0
-    aL = math.sqrt(g * c2 * WL) if WL > 0.0 else 0.0
-    aR = math.sqrt(g * c2 * WR) if WR > 0.0 else 0.0
-    if WL <= 0.0:
-        sL = uR - 2.0 * aR
-        sR = uR + aR
-    elif WR <= 0.0:
-        sL = uL - aL
-        sR = uL + 2.0 * aL
-    else:
-        a_star = max(0.0, 0.5 * (aL + aR) + 0.25 * (uL - uR))
-        u_star = 0.5 * (uL + uR) + aL - aR
-        sL = min(uL - aL, u_star - a_star)
-        sR = max(uR + aR, u_star + a_star)
+    # Branch-free (every case computed, the right one selected), so that the face
+    # loops vectorise; the selected values are those of the case-by-case formulas.
+    dry_left = WL <= 0.0
+    dry_right = WR <= 0.0
+    aL = math.sqrt(g * c2 * (0.0 if dry_left else WL))
+    aR = math.sqrt(g * c2 * (0.0 if dry_right else WR))
+    a_star = max(0.0, 0.5 * (aL + aR) + 0.25 * (uL - uR))
+    u_star = 0.5 * (uL + uR) + aL - aR
+    sL_wet = min(uL - aL, u_star - a_star)
+    sR_wet = max(uR + aR, u_star + a_star)
+    # next to a dry state the exact dry-front speed
+    sL = (uR - 2.0 * aR) if dry_left else ((uL - aL) if dry_right else sL_wet)
+    sR = (uR + aR) if dry_left else ((uL + 2.0 * aL) if dry_right else sR_wet)
     VL = WL / c2
     VR = WR / c2
     mL = VL * uL
     mR = VR * uR
     pL = mL * uL + 0.5 * g * WL * WL
     pR = mR * uR + 0.5 * g * WR * WR
-    if sL >= 0.0:
-        mass, mom = mL, pL
-    elif sR <= 0.0:
-        mass, mom = mR, pR
-    else:
-        inv = 1.0 / (sR - sL)
-        mass = (sR * mL - sL * mR + sL * sR * (VR - VL)) * inv
-        mom = (sR * pL - sL * pR + sL * sR * (mR - mL)) * inv
+    inv = 1.0 / (sR - sL)  # not used where sR = sL (both dry, or one side supersonic)
+    mass_star = (sR * mL - sL * mR + sL * sR * (VR - VL)) * inv
+    mom_star = (sR * pL - sL * pR + sL * sR * (mR - mL)) * inv
+    mass = mL if sL >= 0.0 else (mR if sR <= 0.0 else mass_star)
+    mom = pL if sL >= 0.0 else (pR if sR <= 0.0 else mom_star)
     tang = mass * (vL if mass > 0.0 else vR)
-    return mass, mom, tang
+    both_dry = dry_left and dry_right
+    return (0.0 if both_dry else mass), (0.0 if both_dry else mom), (0.0 if both_dry else tang)
 
 
 @njit(cache=True, error_model="numpy")

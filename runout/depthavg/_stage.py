@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from runout.depthavg._friction import apply_friction
@@ -140,8 +141,58 @@ def _wall_face(C0, C1, S0, S1, zf, g):
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
+def _riemann_face(C0, C1, S0, S1, zf, zs, g):
+    """Reconstructed states and HLL flux of the face between two cells that are not walls.
+
+    Cells come as the tuple of :func:`_cell`, ``S0, S1`` are their limited differences
+    along the face normal, ``zf`` and ``zs`` the continuous and the hydrostatic bed at
+    the face. Returns ``W, z_eff, u_n`` of the left and of the right face state and the
+    three fluxes. Branch-free.
+    """
+    V0, z0, c20, _, _, un0, ut0, b0 = C0
+    V1, z1, c21, _, _, un1, ut1, b1 = C1
+    # A shoreline: a dry cell whose bed is above the wet cell's surface. The face bed is
+    # raised to that surface, so that the wet side shows no depth there and a lake at
+    # rest does not leak into the dry cell (the linear bed at the face may be lower).
+    # (At most one of the two cases holds.)
+    eta0 = z0 + c20 * V0
+    eta1 = z1 + c21 * V1
+    zs = max(zs, eta0) if (V1 <= 0.0 and V0 > 0.0 and z1 >= eta0) else zs
+    zs = max(zs, eta1) if (V0 <= 0.0 and V1 > 0.0 and z0 >= eta1) else zs
+    WL, zL, uL, vL = face_state(V0, z0, c20, un0, ut0, b0, S0, zf, zs, 1)
+    WR, zR, uR, vR = face_state(V1, z1, c21, un1, ut1, b1, S1, zf, zs, -1)
+    m, p, t = hll_flux(WL, uL, vL, WR, uR, vR, max(c20, c21), g)
+    return WL, zL, uL, WR, zR, uR, m, p, t
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def _with_bed_source(p, W, c2, V, z_eff, z, g):
+    """Normal momentum flux seen by a cell: ``p`` plus its half-cell bed source."""
+    return p + 0.5 * g * (W + c2 * V) * (z_eff - z)
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def interior_face(C0, C1, S0, S1, zf, zs, g, thr):
+    """Fluxes of a face between two core cells (see :func:`face_values`); branch-free."""
+    V0, z0, c20, cth0, _, _, _, _ = C0
+    V1, z1, c21, cth1, _, _, _, _ = C1
+    WL, zL, _, WR, zR, _, m, p, t = _riemann_face(C0, C1, S0, S1, zf, zs, g)
+    left = _with_bed_source(p, WL, c20, V0, zL, z0, g)
+    right = _with_bed_source(p, WR, c21, V1, zR, z1, g)
+    # two films (or dry cells) exchange nothing: otherwise round-off films diffuse a
+    # cell per step across the map, far ahead of any front, and keep it active
+    films = V0 * cth0 < thr and V1 * cth1 < thr
+    return (
+        0.0 if films else m,
+        0.0 if films else left,
+        0.0 if films else right,
+        0.0 if films else t,
+    )
+
+
+@njit(cache=True, error_model="numpy")
 def face_values(C0, C1, S0, S1, zf, zs, g, thr):
-    """Fluxes of the face between cells 0 (left) and 1 (right).
+    """Fluxes of the face between cells 0 (left) and 1 (right), whatever their status.
 
     Each cell comes as the tuple of :func:`_cell`: volume, bed, ``cos²θ``, ``cosθ``,
     status, velocities normal and tangential to the face, hydrostatic weight along the
@@ -150,31 +201,20 @@ def face_values(C0, C1, S0, S1, zf, zs, g, thr):
     continuous and the hydrostatic bed at the face (static, from the geometry).
     Returns the mass flux, the normal momentum flux seen by the left and by the right
     cell (with their half-cell bed sources) and the tangential momentum flux.
+
+    The face loops take :func:`interior_face` for faces between two core cells (it
+    equals this function there) and this one, out of line, for faces next to a
+    ghost, a wall or an open boundary.
     """
-    V0, z0, c20, cth0, s0, un0, ut0, b0 = C0
-    V1, z1, c21, cth1, s1, un1, ut1, b1 = C1
+    V0, z0, c20, cth0, s0, _, _, _ = C0
+    V1, z1, c21, cth1, s1, _, _, _ = C1
     if s0 != CORE and s1 != CORE:
         return 0.0, 0.0, 0.0, 0.0
-    # two films (or dry cells) exchange nothing: otherwise round-off films diffuse a
-    # cell per step across the map, far ahead of any front, and keep it active
     if V0 * cth0 < thr and V1 * cth1 < thr:
         return 0.0, 0.0, 0.0, 0.0
     if s1 == CLOSED or s0 == CLOSED:
         return _wall_face(C0, C1, S0, S1, zf, g)
-    # A shoreline: a dry cell whose bed is above the wet cell's surface. The face bed is
-    # raised to that surface, so that the wet side shows no depth there and a lake at
-    # rest does not leak into the dry cell (the linear bed at the face may be lower).
-    if V1 <= 0.0 and V0 > 0.0:
-        eta = z0 + c20 * V0
-        if z1 >= eta:
-            zs = max(zs, eta)
-    elif V0 <= 0.0 and V1 > 0.0:
-        eta = z1 + c21 * V1
-        if z0 >= eta:
-            zs = max(zs, eta)
-    WL, zL, uL, vL = face_state(V0, z0, c20, un0, ut0, b0, S0, zf, zs, 1)
-    WR, zR, uR, vR = face_state(V1, z1, c21, un1, ut1, b1, S1, zf, zs, -1)
-    m, p, t = hll_flux(WL, uL, vL, WR, uR, vR, max(c20, c21), g)
+    WL, zL, uL, WR, zR, uR, m, p, t = _riemann_face(C0, C1, S0, S1, zf, zs, g)
     # an open boundary lets material out but never in: where the Riemann solution
     # would draw mass from the ghost, the face acts as a wall
     if s1 == OPEN and m < 0.0:
@@ -183,38 +223,9 @@ def face_values(C0, C1, S0, S1, zf, zs, g, thr):
     elif s0 == OPEN and m > 0.0:
         m, t = 0.0, 0.0
         _, p, _ = wall_flux(WR, uR, c21, g, False)
-    left = p + 0.5 * g * (WL + c20 * V0) * (zL - z0)
-    right = p + 0.5 * g * (WR + c21 * V1) * (zR - z1)
+    left = _with_bed_source(p, WL, c20, V0, zL, z0, g)
+    right = _with_bed_source(p, WR, c21, V1, zR, z1, g)
     return m, left, right, t
-
-
-@njit(cache=True, error_model="numpy")
-def _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, b, order, g, thr, theta,
-             fm, fl, fr, ft, store, below, pa, pb, above):  # fmt: skip
-    """Y faces ``j|j + 1`` of columns ``a <= i < b`` into row buffers (and ``YM``).
-
-    ``fm, fl, fr, ft`` receive the mass flux, the normal momentum flux seen by the
-    lower cell and by the upper cell, and the tangential momentum flux; with
-    ``store`` the mass flux also goes into ``YM``. At second order ``above`` (4 rows)
-    receives the y slopes of the upper cells, and ``below`` holds those of the lower
-    cells for columns ``pa <= i < pb`` (from the row below; others are computed).
-    """
-    for i in range(a, b):
-        Cm = _cell(V, z, c2, cth, st, UY, UX, BY, j - 1, i)
-        C0 = _cell(V, z, c2, cth, st, UY, UX, BY, j, i)
-        C1 = _cell(V, z, c2, cth, st, UY, UX, BY, j + 1, i)
-        Cp = _cell(V, z, c2, cth, st, UY, UX, BY, j + 2, i)
-        if pa <= i < pb:
-            S0 = (below[0, i], below[1, i], below[2, i], below[3, i])
-        else:
-            S0 = cell_slopes(C0, Cm, C1, order, thr, theta)
-        S1 = cell_slopes(C1, C0, Cp, order, thr, theta)
-        if order == 2:
-            above[0, i], above[1, i], above[2, i], above[3, i] = S1
-        m, pl, pr, t = face_values(C0, C1, S0, S1, zfy[j, i, 0], zfy[j, i, 1], g, thr)
-        fm[i], fl[i], fr[i], ft[i] = m, pl, pr, t
-        if store:
-            YM[j, i] = m
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
@@ -224,6 +235,103 @@ def _cell(V, z, c2, cth, st, UN, UT, B, j, i):
     Branch-free, so that Numba prunes the reference counts of its array arguments.
     """
     return V[j, i], z[j, i], c2[j, i], cth[j, i], st[j, i], UN[j, i], UT[j, i], B[j, i]
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def _slopes_at(S, i):
+    return S[0, i], S[1, i], S[2, i], S[3, i]
+
+
+# The row loops below run over unsigned columns: Numba then drops its wraparound of
+# negative indices, the loads of a row are contiguous and LLVM vectorises the loops
+# (measured: a face 3× faster). Each returns at once on an empty range.
+@njit(cache=True, error_model="numpy")
+def _y_slopes(V, z, c2, cth, st, UX, UY, BY, j, a, b, thr, theta, S):
+    """Limited y differences of cells ``(j, i)``, ``a <= i < b``, into ``S[0:4, i]``."""
+    if a >= b:
+        return
+    for i in range(np.uint64(a), np.uint64(b)):
+        S[0, i], S[1, i], S[2, i], S[3, i] = cell_slopes(
+            _cell(V, z, c2, cth, st, UY, UX, BY, j, i),
+            _cell(V, z, c2, cth, st, UY, UX, BY, j - 1, i),
+            _cell(V, z, c2, cth, st, UY, UX, BY, j + 1, i),
+            thr,
+            theta,
+        )
+
+
+@njit(cache=True, error_model="numpy")
+def _x_slopes(V, z, c2, cth, st, UX, UY, BX, j, a, b, thr, theta, S):
+    """Limited x differences of cells ``(j, i)``, ``a <= i < b``, into ``S[0:4, i]``."""
+    if a >= b:
+        return
+    one = np.uint64(1)
+    for i in range(np.uint64(a), np.uint64(b)):
+        S[0, i], S[1, i], S[2, i], S[3, i] = cell_slopes(
+            _cell(V, z, c2, cth, st, UX, UY, BX, j, i),
+            _cell(V, z, c2, cth, st, UX, UY, BX, j, i - one),
+            _cell(V, z, c2, cth, st, UX, UY, BX, j, i + one),
+            thr,
+            theta,
+        )
+
+
+@njit(cache=True, error_model="numpy")
+def _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, b, g, thr, S0, S1,
+             fm, fl, fr, ft, store):  # fmt: skip
+    """Y faces ``j|j + 1`` of columns ``a <= i < b`` into row buffers (and ``YM``).
+
+    ``fm, fl, fr, ft`` receive the mass flux, the normal momentum flux seen by the
+    lower cell and by the upper cell, and the tangential momentum flux; with
+    ``store`` the mass flux also goes into ``YM``. ``S0`` and ``S1`` hold the y slopes
+    of the lower and the upper cells (zeros at first order).
+    """
+    if a >= b:
+        return
+    for i in range(np.uint64(a), np.uint64(b)):
+        m, pl, pr, t = interior_face(
+            _cell(V, z, c2, cth, st, UY, UX, BY, j, i),
+            _cell(V, z, c2, cth, st, UY, UX, BY, j + 1, i),
+            _slopes_at(S0, i), _slopes_at(S1, i), zfy[0, j, i], zfy[1, j, i], g, thr,
+        )  # fmt: skip
+        fm[i], fl[i], fr[i], ft[i] = m, pl, pr, t
+    for i in range(a, b):
+        if st[j, i] != CORE or st[j + 1, i] != CORE:
+            fm[i], fl[i], fr[i], ft[i] = face_values(
+                _cell(V, z, c2, cth, st, UY, UX, BY, j, i),
+                _cell(V, z, c2, cth, st, UY, UX, BY, j + 1, i),
+                _slopes_at(S0, i), _slopes_at(S1, i), zfy[0, j, i], zfy[1, j, i], g, thr,
+            )  # fmt: skip
+    if store:
+        for i in range(np.uint64(a), np.uint64(b)):
+            YM[j, i] = fm[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _x_faces(V, z, c2, cth, st, UX, UY, BX, zfx, XM, j, a, b, g, thr, S, fm, fl, fr, ft):
+    """X faces ``i|i + 1`` of row ``j``, ``a <= i < b``, into row buffers and ``XM``.
+
+    As :func:`_y_faces`, with ``S`` the x slopes of the row's cells.
+    """
+    if a >= b:
+        return
+    one = np.uint64(1)
+    for i in range(np.uint64(a), np.uint64(b)):
+        m, pl, pr, t = interior_face(
+            _cell(V, z, c2, cth, st, UX, UY, BX, j, i),
+            _cell(V, z, c2, cth, st, UX, UY, BX, j, i + one),
+            _slopes_at(S, i), _slopes_at(S, i + one), zfx[0, j, i], zfx[1, j, i], g, thr,
+        )  # fmt: skip
+        fm[i], fl[i], fr[i], ft[i] = m, pl, pr, t
+    for i in range(a, b):
+        if st[j, i] != CORE or st[j, i + 1] != CORE:
+            fm[i], fl[i], fr[i], ft[i] = face_values(
+                _cell(V, z, c2, cth, st, UX, UY, BX, j, i),
+                _cell(V, z, c2, cth, st, UX, UY, BX, j, i + 1),
+                _slopes_at(S, i), _slopes_at(S, i + 1), zfx[0, j, i], zfx[1, j, i], g, thr,
+            )  # fmt: skip
+    for i in range(np.uint64(a), np.uint64(b)):
+        XM[j, i] = fm[i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -257,6 +365,10 @@ def split_rows(lo, hi, j0, j1, parts, chunks):
         c += 1
 
 
+BUFFER_ROWS = 24
+"""Rows (of the raster's width) of the per-chunk buffer of :func:`sweep_rows`."""
+
+
 def _sweep(
     V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
     lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
@@ -264,8 +376,8 @@ def _sweep(
 ):  # fmt: skip
     """Pass 2: faces and momentum, rows ``chunks[c] <= j < chunks[c + 1]`` per chunk.
 
-    ``buffers[c]`` (16 rows of the raster's width) holds chunk ``c``'s y faces below
-    and above its current row and the y slopes of two rows of cells. See :func:`sweep_rows`.
+    ``buffers[c]`` (:data:`BUFFER_ROWS` rows of the raster's width, zeros at the
+    start of the stage) is chunk ``c``'s: see :func:`sweep_rows`.
     """
     # the parameters as scalars (a tuple): no reference counting of an array per call
     pt = (params[0], params[1], params[2], params[3], params[4], params[5], params[6], params[7])
@@ -285,76 +397,79 @@ def sweep_rows(
 ):  # fmt: skip
     """Faces and momentum of rows ``j0 <= j < j1`` (one chunk of :func:`sweep`).
 
+    Per row: the y faces above it (the ones below were computed for the row before),
+    the x faces, then the momentum of its active core cells from the face buffers.
     A single stage (first order, or the first Heun stage) stores its explicit
     increment in ``DPX, DPY`` and integrates the friction from the stage's start.
     The final Heun stage (``heun_final``) builds the Heun explicit update
     ``P_n + (ΔP₁ + ΔP₂)/2`` from the step's start ``(Vb, PXb, PYb)`` and integrates the
     friction once over the whole step from ``P_n``, so that friction transients keep
     the accuracy of the first-order update instead of being averaged twice.
-    ``buffer`` (16 rows) holds the y faces below and above the current row (mass flux,
-    normal momentum flux seen by the lower and by the upper cell, tangential momentum
-    flux) and the y slopes of the current and the next row of cells (second order);
-    ``pt`` is the rheology's parameter tuple.
+    ``buffer`` rows: 0–3 the y faces below the current row (mass flux, normal momentum
+    flux seen by the lower and by the upper cell, tangential momentum flux), 4–7 those
+    above, 8–11 the row's x faces, and at second order 12–15 and 16–19 the y slopes of
+    the current and the next row of cells, 20–23 the x slopes of the current row (left
+    zero at first order); ``pt`` is the rheology's parameter tuple.
     """
     if j0 >= j1:
         return
     rdx, rdy = 1.0 / dx, 1.0 / dy
-    # the y faces below the current row and above it, and at second order the y slopes
-    # of the current row's cells and of the next row's (all swapped from row to row)
+    second = order == 2
     bm, bl, br, bt = buffer[0], buffer[1], buffer[2], buffer[3]
     am, al, ar, at = buffer[4], buffer[5], buffer[6], buffer[7]
-    slopes_here, slopes_next = buffer[8:12], buffer[12:16]
+    xm, xl, xr, xt = buffer[8], buffer[9], buffer[10], buffer[11]
+    y_here, y_next, sx = buffer[12:16], buffer[16:20], buffer[20:24]
     a, b = _row_union(lo, hi, j0 - 1, j0)
     # the faces below the chunk (their mass fluxes belong to the chunk below)
-    _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j0 - 1, a, b, order, g, thr, theta,
-             bm, bl, br, bt, False, slopes_next, 0, 0, slopes_here)  # fmt: skip
-    pa, pb = a, b
+    if second:
+        _y_slopes(V, z, c2, cth, st, UX, UY, BY, j0 - 1, a, b, thr, theta, y_here)
+        _y_slopes(V, z, c2, cth, st, UX, UY, BY, j0, a, b, thr, theta, y_next)
+    _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j0 - 1, a, b, g, thr, y_here, y_next,
+             bm, bl, br, bt, False)  # fmt: skip
+    y_here, y_next = y_next, y_here
+    pa, pb = a, b  # the columns of the current row whose y slopes are in y_here
     for j in range(j0, j1):
         a, b = _row_union(lo, hi, j, j + 1)
-        _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, b, order, g, thr, theta,
-                 am, al, ar, at, True, slopes_here, pa, pb, slopes_next)  # fmt: skip
+        if second:
+            _y_slopes(V, z, c2, cth, st, UX, UY, BY, j, a, min(b, pa), thr, theta, y_here)
+            _y_slopes(V, z, c2, cth, st, UX, UY, BY, j, max(a, pb), b, thr, theta, y_here)
+            _y_slopes(V, z, c2, cth, st, UX, UY, BY, j + 1, a, b, thr, theta, y_next)
+        _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, b, g, thr, y_here, y_next,
+                 am, al, ar, at, True)  # fmt: skip
         pa, pb = a, b
         la, lb = lo[j], hi[j]
         if la < lb:
-            # the x stencil rolls along the row: cells i and i + 1 and their slopes are
-            # kept, and only cell i + 2 is loaded (for the slopes of i + 1) per face
-            # i|i + 1; the first face, la - 1|la, updates no cell
-            c0 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 2)
-            c1 = _cell(V, z, c2, cth, st, UX, UY, BX, j, la - 1)
-            cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, la)
-            s1 = cell_slopes(c1, c0, cb, order, thr, theta)
-            xm0, xpr0, xt0 = 0.0, 0.0, 0.0
-            for i in range(la - 1, lb):
-                c0, c1 = c1, cb
-                cb = _cell(V, z, c2, cth, st, UX, UY, BX, j, i + 2)
-                s0 = s1
-                s1 = cell_slopes(c1, c0, cb, order, thr, theta)
-                xm, xpl, xpr, xt = face_values(c0, c1, s0, s1, zfx[j, i, 0], zfx[j, i, 1], g, thr)
-                XM[j, i] = xm
-                if i >= la and c0[4] == CORE:
-                    if heun_final:
-                        base = (Vb[j, i], PXb[j, i], PYb[j, i], DPX[j, i], DPY[j, i])
-                    else:
-                        base = (0.0, 0.0, 0.0, 0.0, 0.0)
-                    px, py, dpx, dpy = _momentum(
-                        c0[0], PX[j, i], PY[j, i], base, c0[3], gx[j, i], gy[j, i],
-                        dt, rdx, rdy, thr, kind, pt, heun_final,
-                        xm - xm0, am[i] - bm[i], xpl - xpr0, at[i] - bt[i], al[i] - br[i],
-                        xt - xt0,
-                    )  # fmt: skip
-                    PX1[j, i] = px
-                    PY1[j, i] = py
-                    if order == 2 and not heun_final:  # the final Heun stage needs it
-                        DPX[j, i] = dpx
-                        DPY[j, i] = dpy
-                    resting = PX[j, i] == 0.0 and PY[j, i] == 0.0 and px == 0.0 and py == 0.0
-                    held[j, i] = 1 if resting else 0
-                xm0, xpr0, xt0 = xm, xpr, xt
+            # x faces la - 1|la to lb - 1|lb, and the slopes of their cells
+            if second:
+                _x_slopes(V, z, c2, cth, st, UX, UY, BX, j, la - 1, lb + 1, thr, theta, sx)
+            _x_faces(V, z, c2, cth, st, UX, UY, BX, zfx, XM, j, la - 1, lb, g, thr, sx,
+                     xm, xl, xr, xt)  # fmt: skip
+            for i in range(la, lb):
+                if st[j, i] != CORE:
+                    continue
+                if heun_final:
+                    base = (Vb[j, i], PXb[j, i], PYb[j, i], DPX[j, i], DPY[j, i])
+                else:
+                    base = (0.0, 0.0, 0.0, 0.0, 0.0)
+                px0, py0 = PX[j, i], PY[j, i]
+                px, py, dpx, dpy = _momentum(
+                    V[j, i], px0, py0, base, cth[j, i], gx[j, i], gy[j, i],
+                    dt, rdx, rdy, thr, kind, pt, heun_final,
+                    xm[i] - xm[i - 1], am[i] - bm[i], xl[i] - xr[i - 1], at[i] - bt[i],
+                    al[i] - br[i], xt[i] - xt[i - 1],
+                )  # fmt: skip
+                PX1[j, i] = px
+                PY1[j, i] = py
+                if second and not heun_final:  # the final Heun stage needs it
+                    DPX[j, i] = dpx
+                    DPY[j, i] = dpy
+                resting = px0 == 0.0 and py0 == 0.0 and px == 0.0 and py == 0.0
+                held[j, i] = 1 if resting else 0
         bm, am = am, bm
         bl, al = al, bl
         br, ar = ar, br
         bt, at = at, bt
-        slopes_here, slopes_next = slopes_next, slopes_here
+        y_here, y_next = y_next, y_here
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
