@@ -62,12 +62,15 @@ def minmod3(a, b, theta):
     return max(theta * a, c, theta * b)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy")
 def cell_velocity(V, P, cth, thr):
-    """Velocity ``P/V`` of a cell, zero for films thinner than ``thr`` (bed-normal)."""
-    if V * cth < thr or V <= 0.0:
-        return 0.0
-    return P / V
+    """Velocity ``P/V`` of a cell, zero for films thinner than ``thr`` (bed-normal).
+
+    Branch-free (the quotient is computed and discarded for films and dry cells).
+    """
+    film = V * cth < thr or V <= 0.0
+    u = P / V
+    return 0.0 if film else u
 
 
 @njit(cache=True, error_model="numpy")
@@ -94,44 +97,43 @@ def bed_at_face(zc, sc, zm, sm, zp, sp, side):
     return zc + 0.5 * side * _limited(zc, zm, zp, 1.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy")
 def _neighbour_surface(Wn, zn, sn, zc, Wc, eta):
-    """Bed, depth and surface of a neighbour as the cell sees them.
+    """Bed, depth and surface of a neighbour as the cell sees them (branch-free).
 
     A closed neighbour mirrors the cell; a dry neighbour above the cell's surface
     counts as level with it.
     """
-    if sn == CLOSED:
-        return zc, Wc, eta
-    return zn, Wn, (zn + Wn if Wn > 0.0 else min(zn, eta))
+    closed = sn == CLOSED
+    surface = (zn + Wn) if Wn > 0.0 else min(zn, eta)
+    return (zc if closed else zn), (Wc if closed else Wn), (eta if closed else surface)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy")
 def hydrostatic_weight(Vc, zc, c2c, sc, speed2, Vm, zm, c2m, sm, Vp, zp, c2p, sp, g):
     """Weight ``β`` of the hydrostatic form of a cell along one axis.
 
     ``Vc, zc, c2c, sc`` are the cell's volume, bed, ``cos²θ`` and status, ``speed2``
     the square of its velocity (map axes), and ``m``/``p`` the neighbours behind and
     ahead along the axis. 1 for a level surface of slow material, 0 for a surface
-    parallel to the bed or a fast flow (see the module docstring).
+    parallel to the bed or a fast flow (see the module docstring). A closed neighbour
+    mirrors the cell; a dry neighbour above the cell's surface counts as level with
+    it. Branch-free, so that the loop over a row vectorises.
     """
     Wc = c2c * Vc
-    if Wc <= 0.0 or sc == OPEN:
-        return 1.0
     eta = zc + Wc
     zm, _, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
     zp, _, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
     bed_rise = abs(zp - zm)
-    if bed_rise <= 0.0:
-        return 1.0
     ratio = abs(etap - etam) / bed_rise
     beta = (PARALLEL_RATIO - ratio) / (PARALLEL_RATIO - LEVEL_RATIO)
     beta = min(1.0, max(0.0, beta))
-    if beta > 0.0 and speed2 != 0.0:
-        froude = math.sqrt(speed2 / (g * c2c * Wc))
-        slow = (FROUDE_FAST - froude) / (FROUDE_FAST - FROUDE_SLOW)
-        beta *= min(1.0, max(0.0, slow))
-    return beta
+    froude = math.sqrt(speed2 / (g * c2c * Wc))
+    slow = (FROUDE_FAST - froude) / (FROUDE_FAST - FROUDE_SLOW)
+    moving = beta * min(1.0, max(0.0, slow))
+    beta = moving if (beta > 0.0 and speed2 != 0.0) else beta
+    level = Wc <= 0.0 or sc == OPEN or bed_rise <= 0.0
+    return 1.0 if level else beta
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
@@ -162,14 +164,10 @@ def cell_slopes(C, M, P, thr, theta):
     Vp, zp, c2p, _, sp, unp, utp, _ = P
     Wc = c2c * Vc
     eta = zc + Wc
-    Wm = c2m * Vm
-    Wp = c2p * Vp
+    _, Wm, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
+    _, Wp, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
     closed_m = sm == CLOSED
     closed_p = sp == CLOSED
-    etam = eta if closed_m else ((zm + Wm) if Wm > 0.0 else min(zm, eta))
-    etap = eta if closed_p else ((zp + Wp) if Wp > 0.0 else min(zp, eta))
-    Wm = Wc if closed_m else Wm
-    Wp = Wc if closed_p else Wp
     unm = -un if closed_m else unm
     utm = ut if closed_m else utm
     unp = -un if closed_p else unp

@@ -1,17 +1,16 @@
 """One explicit stage of the finite-volume update, as four race-free passes.
 
 1. :func:`prepare` — over the active window widened by two cells: copies the source
-   state into the destination where pass 4 will not write, stores each cell's
-   velocities (zero for films) and its hydrostatic weights along x and y, so that the
-   faces do not recompute them, and (first stage) records the peak fields of the
-   accepted state the step starts from.
+   state into the destination, stores each cell's velocities (zero for films) and
+   its hydrostatic weights along x and y, so that the faces do not recompute them,
+   and (first stage) records the peak fields of the accepted state the step starts
+   from.
 2. :func:`sweep` — rows in chunks (one per thread); every face touching an active
-   cell is computed once (x faces rolling along the row, y faces a row at a time into
-   buffers; at second order each cell's limited slopes once per axis), and each
-   active cell gathers its momentum fluxes, applies the basal resistance and marks
-   itself *held* when it was and stays exactly at rest. Only the mass fluxes are
-   stored. The face and momentum helpers take scalars, never arrays (see
-   :func:`_momentum`).
+   cell is computed once, a row of faces at a time into buffers (the y faces above
+   the row, then its x faces; at second order each cell's limited slopes once per
+   axis first), and each active cell gathers its momentum fluxes from the buffers,
+   applies the basal resistance and marks itself *held* when it was and stays
+   exactly at rest. Only the mass fluxes are stored.
 3. :func:`outflow_factors` — the share of its outflow each cell can actually deliver
    (< 1 only if it would otherwise go negative).
 4. :func:`mass_update` — every cell gathers its mass fluxes, scaled by the donor's
@@ -19,6 +18,13 @@
    stays at rest (no creep from numerical diffusion). The final stage of a step also
    forms Heun's average and measures the new state (CFL rate, kinetic energy, speed,
    non-finite values, occupied columns) in the same pass.
+
+The loops over the cells or faces of a row are branch-free (every case computed, the
+right value selected, so the results are those of case-by-case code) and run over
+unsigned column indices: Numba then drops its wraparound of negative indices, a row's
+loads are contiguous, and LLVM vectorises the loops. Faces next to a wall, a ghost or
+an open boundary, rare, are recomputed out of line (:func:`face_values`). Helpers
+called per cell take and return scalars, never arrays (see :func:`_momentum`).
 
 Arrays are the internal (padded) rasters ``(NY, NX)``; ``lo[j]:hi[j]`` is the range
 of active columns of row ``j``. X faces ``[j, i]`` lie between ``(j, i)`` and
@@ -67,59 +73,64 @@ def _prepare(
     V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, j0, j1, g, thr, copy, V1, PX1, PY1,
     UX, UY, BX, BY, record, t, rho, arrival, hmax, smax, pmax, tarr,
 ):  # fmt: skip
-    """Pass 1: ``dst = src`` (if ``copy``; where pass 4 does not write), velocities and weights.
+    """Pass 1: ``dst = src`` (if ``copy``), velocities and weights.
 
     Over the active window widened by two cells (the second-order stencil; rows
-    ``j0 <= j < j1`` contain it). With
-    ``record`` the source state (the accepted state at time ``t``) also updates the
-    peak fields: peak thickness everywhere; peak speed, pressure ``ρv²`` and first
-    arrival where ``h >= arrival``.
+    ``j0 <= j < j1`` contain it). The copy covers the whole window (the mass pass
+    then overwrites the core cells of the active columns). With ``record`` the
+    source state (the accepted state at time ``t``) also updates the peak fields:
+    peak thickness everywhere; peak speed, pressure ``ρv²`` and first arrival where
+    ``h >= arrival``. The loops are branch-free over unsigned columns (vectorised).
     """
     NY, NX = V.shape
     for j in prange(j0, j1):
         a, b = window(lo, hi, j, 2, NX)
-        for i in range(a, b):
+        if a >= b:
+            continue
+        first, last = np.uint64(a), np.uint64(b)
+        for i in range(first, last):
             v = V[j, i]
-            px = PX[j, i]
-            py = PY[j, i]
-            # the mass pass writes every core cell of the active columns: only the
-            # others (ghosts, walls, the margin of the window) need the copy
-            if copy and (st[j, i] != CORE or i < lo[j] or i >= hi[j]):
-                V1[j, i] = v
-                PX1[j, i] = px
-                PY1[j, i] = py
-            ux = cell_velocity(v, px, cth[j, i], thr)
-            uy = cell_velocity(v, py, cth[j, i], thr)
-            UX[j, i] = ux
-            UY[j, i] = uy
+            UX[j, i] = cell_velocity(v, PX[j, i], cth[j, i], thr)
+            UY[j, i] = cell_velocity(v, PY[j, i], cth[j, i], thr)
+        if copy:
+            for i in range(first, last):
+                V1[j, i] = V[j, i]
+                PX1[j, i] = PX[j, i]
+                PY1[j, i] = PY[j, i]
+        if record:
             # films carry no momentum, so their zero velocity is also their speed
-            if record and v > 0.0 and st[j, i] == CORE:
-                hmax[j, i], smax[j, i], pmax[j, i], tarr[j, i] = record_peak(
-                    v, ux, uy, cth[j, i], gx[j, i], gy[j, i], t, rho, arrival,
-                    (hmax[j, i], smax[j, i], pmax[j, i], tarr[j, i]),
-                )  # fmt: skip
+            for i in range(first, last):
+                v = V[j, i]
+                old = (hmax[j, i], smax[j, i], pmax[j, i], tarr[j, i])
+                new = record_peak(
+                    v, UX[j, i], UY[j, i], cth[j, i], gx[j, i], gy[j, i], t, rho, arrival, old
+                )
+                keep = not (v > 0.0 and st[j, i] == CORE)
+                hmax[j, i] = old[0] if keep else new[0]
+                smax[j, i] = old[1] if keep else new[1]
+                pmax[j, i] = old[2] if keep else new[2]
+                tarr[j, i] = old[3] if keep else new[3]
         if j < 1 or j > NY - 2:
             continue
-        for i in range(max(a, 1), min(b, NX - 1)):
+        one = np.uint64(1)
+        for i in range(np.uint64(max(a, 1)), np.uint64(min(b, NX - 1))):
             v = V[j, i]
-            if v <= 0.0:
-                BX[j, i] = 1.0
-                BY[j, i] = 1.0
-                continue
             ux = UX[j, i]
             uy = UY[j, i]
             speed2 = ux * ux + uy * uy
             zc, cc, sc = z[j, i], c2[j, i], st[j, i]
-            BX[j, i] = hydrostatic_weight(
+            bx = hydrostatic_weight(
                 v, zc, cc, sc, speed2,
-                V[j, i - 1], z[j, i - 1], c2[j, i - 1], st[j, i - 1],
-                V[j, i + 1], z[j, i + 1], c2[j, i + 1], st[j, i + 1], g,
+                V[j, i - one], z[j, i - one], c2[j, i - one], st[j, i - one],
+                V[j, i + one], z[j, i + one], c2[j, i + one], st[j, i + one], g,
             )  # fmt: skip
-            BY[j, i] = hydrostatic_weight(
+            by = hydrostatic_weight(
                 v, zc, cc, sc, speed2,
                 V[j - 1, i], z[j - 1, i], c2[j - 1, i], st[j - 1, i],
                 V[j + 1, i], z[j + 1, i], c2[j + 1, i], st[j + 1, i], g,
             )  # fmt: skip
+            BX[j, i] = 1.0 if v <= 0.0 else bx
+            BY[j, i] = 1.0 if v <= 0.0 else by
 
 
 # -- pass 2: faces and momentum --------------------------------------------------------
@@ -242,9 +253,9 @@ def _slopes_at(S, i):
     return S[0, i], S[1, i], S[2, i], S[3, i]
 
 
-# The row loops below run over unsigned columns: Numba then drops its wraparound of
-# negative indices, the loads of a row are contiguous and LLVM vectorises the loops
-# (measured: a face 3× faster). Each returns at once on an empty range.
+# The row loops below run over unsigned columns (see the module docstring; measured on
+# a fully wet 1000 × 1000 grid, one thread, first order: the sweep went from 46 to
+# 26 ms). Each returns at once on an empty range (an unsigned range must not wrap).
 @njit(cache=True, error_model="numpy")
 def _y_slopes(V, z, c2, cth, st, UX, UY, BY, j, a, b, thr, theta, S):
     """Limited y differences of cells ``(j, i)``, ``a <= i < b``, into ``S[0:4, i]``."""
@@ -523,33 +534,50 @@ def _open(a, b):
 
 
 def _outflow_factors(V, st, lo, hi, j0, j1, dt, dx, dy, XM, YM, held, fac):
-    """Pass 3: fraction of its outgoing mass flux each cell can deliver (active rows ``j0:j1``)."""
+    """Pass 3: fraction of its outgoing mass flux each cell can deliver (active rows ``j0:j1``).
+
+    Branch-free over unsigned columns (vectorised); cells other than core keep theirs.
+    """
     NY = V.shape[0]
+    one = np.uint64(1)
     for j in prange(max(j0, 1), min(j1, NY - 1)):
-        for i in range(lo[j], hi[j]):
-            if st[j, i] != CORE:
-                continue
+        if lo[j] >= hi[j]:
+            continue
+        for i in range(np.uint64(lo[j]), np.uint64(hi[j])):
             a = held[j, i]
             out = 0.0
             f = XM[j, i]
-            if f > 0.0 and _open(a, held[j, i + 1]):
-                out += f / dx
-            f = XM[j, i - 1]
-            if f < 0.0 and _open(a, held[j, i - 1]):
-                out -= f / dx
+            out = out + f / dx if (f > 0.0 and _open(a, held[j, i + one])) else out
+            f = XM[j, i - one]
+            out = out - f / dx if (f < 0.0 and _open(a, held[j, i - one])) else out
             f = YM[j, i]
-            if f > 0.0 and _open(a, held[j + 1, i]):
-                out += f / dy
+            out = out + f / dy if (f > 0.0 and _open(a, held[j + 1, i])) else out
             f = YM[j - 1, i]
-            if f < 0.0 and _open(a, held[j - 1, i]):
-                out -= f / dy
+            out = out - f / dy if (f < 0.0 and _open(a, held[j - 1, i])) else out
             out *= dt
-            fac[j, i] = 1.0 if out <= V[j, i] else V[j, i] / out
+            k = 1.0 if out <= V[j, i] else V[j, i] / out
+            fac[j, i] = k if st[j, i] == CORE else fac[j, i]
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def _limited_flux(f, k_here, k_there, held_here, held_there, outward):
+    """A mass flux ``f`` through one face of a cell, scaled by its donor's factor.
+
+    ``outward`` is +1 for the cell's face ahead (``f > 0`` leaves the cell) and -1 for
+    the face behind; ``k_here``, ``k_there`` are the outflow factors of the cell and
+    its neighbour, ``held_here``, ``held_there`` their held flags. Returns whether the
+    face carries mass (a non-zero flux, not both cells held), the scaled flux and the
+    factor. Branch-free.
+    """
+    carries = f != 0.0 and _open(held_here, held_there)
+    k = k_here if f * outward > 0.0 else k_there
+    return carries, f * k, k
 
 
 def _mass_update(
     V, st, lo, hi, j0, j1, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
     final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, ra, rb,
+    chunks, buffers,
 ):  # fmt: skip
     """Pass 4: new volumes; films below the threshold keep their mass but no momentum.
 
@@ -557,106 +585,153 @@ def _mass_update(
     the momentum of pass 2 was built for the uncut fluxes; it is rescaled to the
     volume that actually arrived, keeping the velocity of pass 2, so that a cell next
     to a draining one does not receive momentum without the mass that carries it.
-    Rows ``j0 <= j < j1`` (those with active cells) are updated; ``outflow[j]``
-    receives the volume (m³) that left row ``j`` through open boundaries.
+    Rows ``chunks[c] <= j < chunks[c + 1]`` per chunk (those with active cells, split
+    as for the sweep; ``buffers[c]`` is chunk ``c``'s scratch, at least 4 rows of
+    the raster's width); ``outflow[j]`` receives the volume (m³) that left row ``j``
+    through open boundaries.
 
     The ``final`` stage of a step (with Heun's average ``(Vb + V1)/2`` if
     ``heun_final``) also measures the new state per row (CFL rate,
     kinetic energy, top speed and its column, moving cells, first non-finite column)
     and the occupied columns ``ra[j]:rb[j]`` (``V1 > 0``) of rows ``j0:j1``. (Arrays,
     not a tuple: writes through a tuple unpacked inside a Numba parfor are lost.)
+    The per-cell work is branch-free over unsigned columns (vectorised); the sums and
+    the top speed's column are then taken in column order, as a plain loop would.
+    """
+    for c in prange(chunks.size - 1):
+        scratch = buffers[c]
+        for j in range(chunks[c], chunks[c + 1]):
+            _mass_row(
+                V, st, lo[j], hi[j], j, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1,
+                PY1, outflow, final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r,
+                arg_r, mov_r, bad_r, ra, rb, scratch[0], scratch[1], scratch[2],
+            )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _mass_row(
+    V, st, la, lb, j, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
+    final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, ra, rb,
+    lam_c, w2_c, ke_c,
+):  # fmt: skip
+    """Row ``j`` of :func:`mass_update`, active columns ``la <= i < lb``.
+
+    ``lam_c, w2_c, ke_c`` are scratch rows: each cell's CFL rate, squared speed
+    along the bed and kinetic energy (final stage).
     """
     rdx, rdy = 1.0 / dx, 1.0 / dy
-    for j in prange(j0, j1):
-        leaving = 0.0
-        row = empty_row()
-        bad = -1
-        first, last = hi[j], lo[j]
-        for i in range(lo[j], hi[j]):
-            if st[j, i] != CORE:
-                if final and V1[j, i] > 0.0:
-                    first = min(first, i)
-                    last = i + 1
-                continue
+    if la < lb:
+        one = np.uint64(1)
+        for i in range(np.uint64(la), np.uint64(lb)):
             a = held[j, i]
-            net = 0.0
+            k_here = fac[j, i]
             full = 0.0
-            cut = False
+            net = 0.0
             f = XM[j, i]
             full -= f * rdx
-            if f != 0.0 and _open(a, held[j, i + 1]):
-                k = fac[j, i] if f > 0.0 else fac[j, i + 1]
-                cut = cut or k < 1.0
-                f *= k
-                net -= f * rdx
-                if st[j, i + 1] == OPEN:
-                    leaving += f * dt * dy
-            f = XM[j, i - 1]
+            use, fk, k = _limited_flux(f, k_here, fac[j, i + one], a, held[j, i + one], 1.0)
+            cut = use and k < 1.0
+            net = net - fk * rdx if use else net
+            f = XM[j, i - one]
             full += f * rdx
-            if f != 0.0 and _open(a, held[j, i - 1]):
-                k = fac[j, i - 1] if f > 0.0 else fac[j, i]
-                cut = cut or k < 1.0
-                f *= k
-                net += f * rdx
-                if st[j, i - 1] == OPEN:
-                    leaving -= f * dt * dy
+            use, fk, k = _limited_flux(f, k_here, fac[j, i - one], a, held[j, i - one], -1.0)
+            cut = cut or (use and k < 1.0)
+            net = net + fk * rdx if use else net
             f = YM[j, i]
             full -= f * rdy
-            if f != 0.0 and _open(a, held[j + 1, i]):
-                k = fac[j, i] if f > 0.0 else fac[j + 1, i]
-                cut = cut or k < 1.0
-                f *= k
-                net -= f * rdy
-                if st[j + 1, i] == OPEN:
-                    leaving += f * dt * dx
+            use, fk, k = _limited_flux(f, k_here, fac[j + 1, i], a, held[j + 1, i], 1.0)
+            cut = cut or (use and k < 1.0)
+            net = net - fk * rdy if use else net
             f = YM[j - 1, i]
             full += f * rdy
-            if f != 0.0 and _open(a, held[j - 1, i]):
-                k = fac[j - 1, i] if f > 0.0 else fac[j, i]
-                cut = cut or k < 1.0
-                f *= k
-                net += f * rdy
-                if st[j - 1, i] == OPEN:
-                    leaving -= f * dt * dx
-            v = V[j, i] + dt * net
-            if v < 0.0:
-                v = 0.0
+            use, fk, k = _limited_flux(f, k_here, fac[j - 1, i], a, held[j - 1, i], -1.0)
+            cut = cut or (use and k < 1.0)
+            net = net + fk * rdy if use else net
+            v0 = V[j, i]
+            v = v0 + dt * net
+            v = 0.0 if v < 0.0 else v
             px = PX1[j, i]
             py = PY1[j, i]
-            if v * cth[j, i] < thr:
-                px = 0.0
-                py = 0.0
-            elif cut:
-                tentative = V[j, i] + dt * full
-                scale = v / tentative if tentative > v else 1.0
-                if tentative <= 0.0:
-                    scale = 0.0
-                px *= scale
-                py *= scale
-            if heun_final:
-                v = 0.5 * (Vb[j, i] + v)
-                if v * cth[j, i] < thr:
-                    px = 0.0
-                    py = 0.0
-            V1[j, i] = v
-            PX1[j, i] = px
-            PY1[j, i] = py
-            if not final:
-                continue
-            if not (math.isfinite(v) and math.isfinite(px) and math.isfinite(py)):
-                if bad < 0:
-                    bad = i
-                continue
-            if v <= 0.0:
-                continue
-            first = min(first, i)
-            last = i + 1
-            row = measure_cell(row, i, v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy)
-        outflow[j] = leaving
-        if final:
-            store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)
-            ra[j] = first
-            rb[j] = last
+            tentative = v0 + dt * full
+            scale = v / tentative if tentative > v else 1.0
+            scale = 0.0 if tentative <= 0.0 else scale
+            film = v * cth[j, i] < thr
+            rescale = cut and not film
+            px = 0.0 if film else (px * scale if rescale else px)
+            py = 0.0 if film else (py * scale if rescale else py)
+            vh = 0.5 * (Vb[j, i] + v)
+            film_h = heun_final and vh * cth[j, i] < thr
+            v = vh if heun_final else v
+            px = 0.0 if film_h else px
+            py = 0.0 if film_h else py
+            core = st[j, i] == CORE
+            V1[j, i] = v if core else V1[j, i]
+            PX1[j, i] = px if core else PX1[j, i]
+            PY1[j, i] = py if core else PY1[j, i]
+    outflow[j] = _leaving(st, la, lb, j, dt, dx, dy, XM, YM, held, fac)
+    if not final:
+        return
+    if la < lb:
+        for i in range(np.uint64(la), np.uint64(lb)):
+            v = V1[j, i]
+            lam, w2, ke = cell_measures(v, PX1[j, i], PY1[j, i], c2[j, i], gx[j, i], gy[j, i],
+                                        g, rdx, rdy)  # fmt: skip
+            lam_c[i] = lam
+            w2_c[i] = w2
+            ke_c[i] = ke
+    row = empty_row()
+    bad = -1
+    first, last = lb, la
+    for i in range(la, lb):
+        v = V1[j, i]
+        if st[j, i] != CORE:
+            if v > 0.0:
+                first = min(first, i)
+                last = i + 1
+            continue
+        px = PX1[j, i]
+        py = PY1[j, i]
+        if not (math.isfinite(v) and math.isfinite(px) and math.isfinite(py)):
+            if bad < 0:
+                bad = i
+            continue
+        if v <= 0.0:
+            continue
+        first = min(first, i)
+        last = i + 1
+        row = add_cell(row, i, px != 0.0 or py != 0.0, lam_c[i], w2_c[i], ke_c[i])
+    store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)
+    ra[j] = first
+    rb[j] = last
+
+
+@njit(cache=True, error_model="numpy")
+def _leaving(st, la, lb, j, dt, dx, dy, XM, YM, held, fac):
+    """Volume (m³) the active cells ``la <= i < lb`` of row ``j`` send to open boundaries."""
+    leaving = 0.0
+    for i in range(la, lb):
+        if st[j, i] != CORE:
+            continue
+        east, west = st[j, i + 1] == OPEN, st[j, i - 1] == OPEN
+        north, south = st[j + 1, i] == OPEN, st[j - 1, i] == OPEN
+        if not (east or west or north or south):
+            continue
+        a, k_here = held[j, i], fac[j, i]
+        use, fk, _ = _limited_flux(XM[j, i], k_here, fac[j, i + 1], a, held[j, i + 1], 1.0)
+        if use and east:
+            leaving += fk * dt * dy
+        use, fk, _ = _limited_flux(XM[j, i - 1], k_here, fac[j, i - 1], a, held[j, i - 1],
+                                   -1.0)  # fmt: skip
+        if use and west:
+            leaving -= fk * dt * dy
+        use, fk, _ = _limited_flux(YM[j, i], k_here, fac[j + 1, i], a, held[j + 1, i], 1.0)
+        if use and north:
+            leaving += fk * dt * dx
+        use, fk, _ = _limited_flux(YM[j - 1, i], k_here, fac[j - 1, i], a, held[j - 1, i],
+                                   -1.0)  # fmt: skip
+        if use and south:
+            leaving -= fk * dt * dx
+    return leaving
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
@@ -679,29 +754,47 @@ def store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r):
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
-def measure_cell(row, i, v, px, py, c2, gx, gy, g, rdx, rdy):
-    """Add wet cell ``i`` (``v > 0``) to a row's measures.
+def cell_measures(v, px, py, c2, gx, gy, g, rdx, rdy):
+    """CFL rate, squared speed along the bed and kinetic energy of a cell with ``v > 0``.
 
-    ``row`` = (CFL rate, kinetic energy, top squared speed along the bed, its column,
-    moving cells); returns the updated tuple (the row's top speed is the square root
-    of its top squared speed: one root per row, not per cell). The CFL rate is
-    ``(|u| + a)/dx + (|v| + a)/dy`` with ``a = sqrt(g c2 W)``, ``W = c2 v``; ``rdx, rdy``
-    are the reciprocal spacings.
+    The CFL rate is ``(|u| + a)/dx + (|v| + a)/dy`` with ``a = sqrt(g c2 W)``,
+    ``W = c2 v``; ``rdx, rdy`` are the reciprocal spacings. Branch-free (meaningless
+    for ``v <= 0``, which :func:`add_cell` skips).
     """
-    lam, ke, top2, arg, moving = row
     ux = px / v
     uy = py / v
     a = math.sqrt(g * c2 * c2 * v)
-    lam = max(lam, (abs(ux) + a) * rdx + (abs(uy) + a) * rdy)
-    if px != 0.0 or py != 0.0:
-        uz = gx * ux + gy * uy
-        w2 = ux * ux + uy * uy + uz * uz
-        moving += 1
-        ke += 0.5 * v * w2
+    lam = (abs(ux) + a) * rdx + (abs(uy) + a) * rdy
+    uz = gx * ux + gy * uy
+    w2 = ux * ux + uy * uy + uz * uz
+    return lam, w2, 0.5 * v * w2
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def add_cell(row, i, moving, lam_i, w2, ke_i):
+    """Add wet cell ``i`` (its :func:`cell_measures`) to a row's measures.
+
+    ``row`` = (CFL rate, kinetic energy, top squared speed along the bed, its column,
+    moving cells); returns the updated tuple (the row's top speed is the square root
+    of its top squared speed: one root per row, not per cell). Only moving cells
+    (non-zero momentum) count for energy and speed.
+    """
+    lam, ke, top2, arg, count = row
+    lam = max(lam, lam_i)
+    if moving:
+        count += 1
+        ke += ke_i
         if w2 > top2:
             top2 = w2
             arg = i
-    return lam, ke, top2, arg, moving
+    return lam, ke, top2, arg, count
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def measure_cell(row, i, v, px, py, c2, gx, gy, g, rdx, rdy):
+    """Add wet cell ``i`` (``v > 0``) to a row's measures (see :func:`add_cell`)."""
+    lam_i, w2, ke_i = cell_measures(v, px, py, c2, gx, gy, g, rdx, rdy)
+    return add_cell(row, i, px != 0.0 or py != 0.0, lam_i, w2, ke_i)
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
@@ -710,21 +803,20 @@ def record_peak(v, ux, uy, cth, gx, gy, t, rho, arrival, peak):
 
     ``peak`` = (thickness, speed, pressure ``ρv²``, first arrival) so far; returns them
     updated: the thickness everywhere; speed, pressure and arrival (time ``t``) where
-    ``h >= arrival``. Scalars only (see :func:`_momentum`).
+    ``h >= arrival`` (films: no speed, pressure or arrival worth mapping). Scalars
+    only (see :func:`_momentum`), branch-free.
     """
     hmax, smax, pmax, tarr = peak
     h = v * cth
-    if h > hmax:
-        hmax = h
-    if h < arrival:  # films: no speed, pressure or arrival worth mapping
-        return hmax, smax, pmax, tarr
+    reached = h >= arrival
     w = speed_along_bed(ux, uy, gx, gy)
-    if w > smax:
-        smax = w
-        pmax = rho * w * w
-    if math.isnan(tarr):
-        tarr = t
-    return hmax, smax, pmax, tarr
+    faster = reached and w > smax
+    return (
+        h if h > hmax else hmax,
+        w if faster else smax,
+        rho * w * w if faster else pmax,
+        t if (reached and math.isnan(tarr)) else tarr,
+    )
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
