@@ -255,7 +255,7 @@ def _slopes_at(S, i):
 
 # The row loops below run over unsigned columns (see the module docstring; measured on
 # a fully wet 1000 × 1000 grid, one thread, first order: the sweep went from 46 to
-# 26 ms). Each returns at once on an empty range (an unsigned range must not wrap).
+# 26 ms). Each returns at once on an empty range.
 @njit(cache=True, error_model="numpy")
 def _y_slopes(V, z, c2, cth, st, UX, UY, BY, j, a, b, thr, theta, S):
     """Limited y differences of cells ``(j, i)``, ``a <= i < b``, into ``S[0:4, i]``."""
