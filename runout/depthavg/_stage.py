@@ -257,92 +257,57 @@ def _slopes_at(S, i):
 # a fully wet 1000 × 1000 grid, one thread, first order: the sweep went from 46 to
 # 26 ms). Each returns at once on an empty range.
 @njit(cache=True, error_model="numpy")
-def _y_slopes(V, z, c2, cth, st, UX, UY, BY, j, a, b, thr, theta, S):
-    """Limited y differences of cells ``(j, i)``, ``a <= i < b``, into ``S[0:4, i]``."""
-    if a >= b:
-        return
-    for i in range(np.uint64(a), np.uint64(b)):
-        S[0, i], S[1, i], S[2, i], S[3, i] = cell_slopes(
-            _cell(V, z, c2, cth, st, UY, UX, BY, j, i),
-            _cell(V, z, c2, cth, st, UY, UX, BY, j - 1, i),
-            _cell(V, z, c2, cth, st, UY, UX, BY, j + 1, i),
-            thr,
-            theta,
-        )
+def _row_slopes(V, z, c2, cth, st, UN, UT, B, j, a, b, dj, di, thr, theta, S):
+    """Limited differences of cells ``(j, i)``, ``a <= i < b``, into ``S[0:4, i]``.
 
-
-@njit(cache=True, error_model="numpy")
-def _x_slopes(V, z, c2, cth, st, UX, UY, BX, j, a, b, thr, theta, S):
-    """Limited x differences of cells ``(j, i)``, ``a <= i < b``, into ``S[0:4, i]``."""
-    if a >= b:
-        return
-    one = np.uint64(1)
-    for i in range(np.uint64(a), np.uint64(b)):
-        S[0, i], S[1, i], S[2, i], S[3, i] = cell_slopes(
-            _cell(V, z, c2, cth, st, UX, UY, BX, j, i),
-            _cell(V, z, c2, cth, st, UX, UY, BX, j, i - one),
-            _cell(V, z, c2, cth, st, UX, UY, BX, j, i + one),
-            thr,
-            theta,
-        )
-
-
-@njit(cache=True, error_model="numpy")
-def _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, b, g, thr, S0, S1,
-             fm, fl, fr, ft, store):  # fmt: skip
-    """Y faces ``j|j + 1`` of columns ``a <= i < b`` into row buffers (and ``YM``).
-
-    ``fm, fl, fr, ft`` receive the mass flux, the normal momentum flux seen by the
-    lower cell and by the upper cell, and the tangential momentum flux; with
-    ``store`` the mass flux also goes into ``YM``. ``S0`` and ``S1`` hold the y slopes
-    of the lower and the upper cells (zeros at first order).
+    Along y (``dj, di = 1, 0``; ``UN, UT, B`` = ``UY, UX, BY``) or along x
+    (``0, 1``; ``UX, UY, BX``).
     """
     if a >= b:
         return
+    step = np.uint64(di)
+    for i in range(np.uint64(a), np.uint64(b)):
+        S[0, i], S[1, i], S[2, i], S[3, i] = cell_slopes(
+            _cell(V, z, c2, cth, st, UN, UT, B, j, i),
+            _cell(V, z, c2, cth, st, UN, UT, B, j - dj, i - step),
+            _cell(V, z, c2, cth, st, UN, UT, B, j + dj, i + step),
+            thr,
+            theta,
+        )
+
+
+@njit(cache=True, error_model="numpy")
+def _row_faces(V, z, c2, cth, st, UN, UT, B, zf, F, j, a, b, dj, di, g, thr, S0, S1,
+               fm, fl, fr, ft, store):  # fmt: skip
+    """Faces between cells ``(j, i)`` and ``(j + dj, i + di)``, ``a <= i < b``.
+
+    Y faces (``dj, di = 1, 0``; ``UN, UT, B`` = ``UY, UX, BY``, face beds ``zfy``, mass
+    fluxes ``YM``) or x faces (``0, 1``; ``UX, UY, BX``, ``zfx``, ``XM``). ``fm, fl,
+    fr, ft`` receive the mass flux, the normal momentum flux seen by the cell behind
+    and by the cell ahead, and the tangential momentum flux; with ``store`` the mass
+    flux also goes into ``F``. ``S0[:, i]`` and ``S1[:, i + di]`` are the limited
+    differences of the two cells along the face normal (zeros at first order).
+    """
+    if a >= b:
+        return
+    step = np.uint64(di)
     for i in range(np.uint64(a), np.uint64(b)):
         m, pl, pr, t = interior_face(
-            _cell(V, z, c2, cth, st, UY, UX, BY, j, i),
-            _cell(V, z, c2, cth, st, UY, UX, BY, j + 1, i),
-            _slopes_at(S0, i), _slopes_at(S1, i), zfy[0, j, i], zfy[1, j, i], g, thr,
+            _cell(V, z, c2, cth, st, UN, UT, B, j, i),
+            _cell(V, z, c2, cth, st, UN, UT, B, j + dj, i + step),
+            _slopes_at(S0, i), _slopes_at(S1, i + step), zf[0, j, i], zf[1, j, i], g, thr,
         )  # fmt: skip
         fm[i], fl[i], fr[i], ft[i] = m, pl, pr, t
     for i in range(a, b):
-        if st[j, i] != CORE or st[j + 1, i] != CORE:
+        if st[j, i] != CORE or st[j + dj, i + di] != CORE:
             fm[i], fl[i], fr[i], ft[i] = face_values(
-                _cell(V, z, c2, cth, st, UY, UX, BY, j, i),
-                _cell(V, z, c2, cth, st, UY, UX, BY, j + 1, i),
-                _slopes_at(S0, i), _slopes_at(S1, i), zfy[0, j, i], zfy[1, j, i], g, thr,
+                _cell(V, z, c2, cth, st, UN, UT, B, j, i),
+                _cell(V, z, c2, cth, st, UN, UT, B, j + dj, i + di),
+                _slopes_at(S0, i), _slopes_at(S1, i + di), zf[0, j, i], zf[1, j, i], g, thr,
             )  # fmt: skip
     if store:
         for i in range(np.uint64(a), np.uint64(b)):
-            YM[j, i] = fm[i]
-
-
-@njit(cache=True, error_model="numpy")
-def _x_faces(V, z, c2, cth, st, UX, UY, BX, zfx, XM, j, a, b, g, thr, S, fm, fl, fr, ft):
-    """X faces ``i|i + 1`` of row ``j``, ``a <= i < b``, into row buffers and ``XM``.
-
-    As :func:`_y_faces`, with ``S`` the x slopes of the row's cells.
-    """
-    if a >= b:
-        return
-    one = np.uint64(1)
-    for i in range(np.uint64(a), np.uint64(b)):
-        m, pl, pr, t = interior_face(
-            _cell(V, z, c2, cth, st, UX, UY, BX, j, i),
-            _cell(V, z, c2, cth, st, UX, UY, BX, j, i + one),
-            _slopes_at(S, i), _slopes_at(S, i + one), zfx[0, j, i], zfx[1, j, i], g, thr,
-        )  # fmt: skip
-        fm[i], fl[i], fr[i], ft[i] = m, pl, pr, t
-    for i in range(a, b):
-        if st[j, i] != CORE or st[j, i + 1] != CORE:
-            fm[i], fl[i], fr[i], ft[i] = face_values(
-                _cell(V, z, c2, cth, st, UX, UY, BX, j, i),
-                _cell(V, z, c2, cth, st, UX, UY, BX, j, i + 1),
-                _slopes_at(S, i), _slopes_at(S, i + 1), zfx[0, j, i], zfx[1, j, i], g, thr,
-            )  # fmt: skip
-    for i in range(np.uint64(a), np.uint64(b)):
-        XM[j, i] = fm[i]
+            F[j, i] = fm[i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -433,28 +398,31 @@ def sweep_rows(
     a, b = _row_union(lo, hi, j0 - 1, j0)
     # the faces below the chunk (their mass fluxes belong to the chunk below)
     if second:
-        _y_slopes(V, z, c2, cth, st, UX, UY, BY, j0 - 1, a, b, thr, theta, y_here)
-        _y_slopes(V, z, c2, cth, st, UX, UY, BY, j0, a, b, thr, theta, y_next)
-    _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j0 - 1, a, b, g, thr, y_here, y_next,
-             bm, bl, br, bt, False)  # fmt: skip
+        _row_slopes(V, z, c2, cth, st, UY, UX, BY, j0 - 1, a, b, 1, 0, thr, theta, y_here)
+        _row_slopes(V, z, c2, cth, st, UY, UX, BY, j0, a, b, 1, 0, thr, theta, y_next)
+    _row_faces(V, z, c2, cth, st, UY, UX, BY, zfy, YM, j0 - 1, a, b, 1, 0, g, thr,
+               y_here, y_next, bm, bl, br, bt, False)  # fmt: skip
     y_here, y_next = y_next, y_here
     pa, pb = a, b  # the columns of the current row whose y slopes are in y_here
     for j in range(j0, j1):
         a, b = _row_union(lo, hi, j, j + 1)
         if second:
-            _y_slopes(V, z, c2, cth, st, UX, UY, BY, j, a, min(b, pa), thr, theta, y_here)
-            _y_slopes(V, z, c2, cth, st, UX, UY, BY, j, max(a, pb), b, thr, theta, y_here)
-            _y_slopes(V, z, c2, cth, st, UX, UY, BY, j + 1, a, b, thr, theta, y_next)
-        _y_faces(V, z, c2, cth, st, UX, UY, BY, zfy, YM, j, a, b, g, thr, y_here, y_next,
-                 am, al, ar, at, True)  # fmt: skip
+            _row_slopes(V, z, c2, cth, st, UY, UX, BY, j, a, min(b, pa), 1, 0, thr, theta,
+                        y_here)  # fmt: skip
+            _row_slopes(V, z, c2, cth, st, UY, UX, BY, j, max(a, pb), b, 1, 0, thr, theta,
+                        y_here)  # fmt: skip
+            _row_slopes(V, z, c2, cth, st, UY, UX, BY, j + 1, a, b, 1, 0, thr, theta, y_next)
+        _row_faces(V, z, c2, cth, st, UY, UX, BY, zfy, YM, j, a, b, 1, 0, g, thr,
+                   y_here, y_next, am, al, ar, at, True)  # fmt: skip
         pa, pb = a, b
         la, lb = lo[j], hi[j]
         if la < lb:
             # x faces la - 1|la to lb - 1|lb, and the slopes of their cells
             if second:
-                _x_slopes(V, z, c2, cth, st, UX, UY, BX, j, la - 1, lb + 1, thr, theta, sx)
-            _x_faces(V, z, c2, cth, st, UX, UY, BX, zfx, XM, j, la - 1, lb, g, thr, sx,
-                     xm, xl, xr, xt)  # fmt: skip
+                _row_slopes(V, z, c2, cth, st, UX, UY, BX, j, la - 1, lb + 1, 0, 1, thr,
+                            theta, sx)  # fmt: skip
+            _row_faces(V, z, c2, cth, st, UX, UY, BX, zfx, XM, j, la - 1, lb, 0, 1, g, thr,
+                       sx, sx, xm, xl, xr, xt, True)  # fmt: skip
             for i in range(la, lb):
                 if st[j, i] != CORE:
                     continue
