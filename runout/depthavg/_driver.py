@@ -18,17 +18,15 @@ from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN, bed_at_face
 from runout.depthavg._stage import (
     BUFFER_ROWS,
     bed_speed,
-    empty_row,
     mass_update,
     mass_update_serial,
-    measure_cell,
+    measure_row,
     outflow_factors,
     outflow_factors_serial,
     prepare,
     prepare_serial,
     record_peak,
     split_rows,
-    store_row,
     sweep,
     sweep_serial,
     window,
@@ -254,25 +252,12 @@ def measure(state, c2, gx, gy, st, lo, hi, g, dx, dy, rows, parallel=True):
 def _measure_kernel(
     V, PX, PY, c2, gx, gy, st, lo, hi, g, dx, dy, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r
 ):
-    NY = V.shape[0]
+    NY, NX = V.shape
     rdx, rdy = 1.0 / dx, 1.0 / dy
     for j in prange(NY):
-        row = empty_row()
-        bad = -1
-        for i in range(lo[j], hi[j]):
-            if st[j, i] != CORE:
-                continue
-            v = V[j, i]
-            px = PX[j, i]
-            py = PY[j, i]
-            if not (math.isfinite(v) and math.isfinite(px) and math.isfinite(py)):
-                if bad < 0:
-                    bad = i
-                continue
-            if v <= 0.0:
-                continue
-            row = measure_cell(row, i, v, px, py, c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy)
-        store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)
+        scratch = np.empty((3, NX if lo[j] < hi[j] else 0))
+        measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, j, lo[j], hi[j], scratch,
+                    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)  # fmt: skip
 
 
 _measure, _measure_serial = parallel_and_serial(_measure_kernel)

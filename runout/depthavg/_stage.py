@@ -567,12 +567,12 @@ def _mass_update(
     the top speed's column are then taken in column order, as a plain loop would.
     """
     for c in prange(chunks.size - 1):
-        scratch = buffers[c]
+        scratch = buffers[c][:3]
         for j in range(chunks[c], chunks[c + 1]):
             _mass_row(
                 V, st, lo[j], hi[j], j, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1,
                 PY1, outflow, final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r,
-                arg_r, mov_r, bad_r, ra, rb, scratch[0], scratch[1], scratch[2],
+                arg_r, mov_r, bad_r, ra, rb, scratch,
             )  # fmt: skip
 
 
@@ -580,12 +580,11 @@ def _mass_update(
 def _mass_row(
     V, st, la, lb, j, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
     final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, ra, rb,
-    lam_c, w2_c, ke_c,
+    scratch,
 ):  # fmt: skip
     """Row ``j`` of :func:`mass_update`, active columns ``la <= i < lb``.
 
-    ``lam_c, w2_c, ke_c`` are scratch rows: each cell's CFL rate, squared speed
-    along the bed and kinetic energy (final stage).
+    ``scratch`` (3 rows of the raster's width) serves :func:`measure_row`.
     """
     rdx, rdy = 1.0 / dx, 1.0 / dy
     if la < lb:
@@ -637,28 +636,41 @@ def _mass_row(
             PX1[j, i] = px if core else PX1[j, i]
             PY1[j, i] = py if core else PY1[j, i]
     outflow[j] = _leaving(st, la, lb, j, dt, dx, dy, XM, YM, held, fac)
-    if not final:
-        return
+    if final:
+        ra[j], rb[j] = measure_row(
+            V1, PX1, PY1, st, c2, gx, gy, g, rdx, rdy, j, la, lb, scratch,
+            lam_r, ke_r, sp_r, arg_r, mov_r, bad_r,
+        )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, j, la, lb, scratch,
+                lam_r, ke_r, sp_r, arg_r, mov_r, bad_r):  # fmt: skip
+    """Measure the state of row ``j``'s columns ``la <= i < lb`` into the per-row arrays.
+
+    CFL rate, kinetic energy, top speed and its column, moving cells and the first
+    non-finite column of the core cells (:func:`cell_measures`, :func:`add_cell`).
+    ``scratch`` (3 rows of the raster's width) receives the per-cell measures of a
+    vectorised pass; the sums are then taken in column order. Returns the occupied
+    columns ``first, last`` (``V > 0``, any status; ``lb, la`` if none).
+    """
     if la < lb:
         for i in range(np.uint64(la), np.uint64(lb)):
-            v = V1[j, i]
-            lam, w2, ke = cell_measures(v, PX1[j, i], PY1[j, i], c2[j, i], gx[j, i], gy[j, i],
-                                        g, rdx, rdy)  # fmt: skip
-            lam_c[i] = lam
-            w2_c[i] = w2
-            ke_c[i] = ke
+            scratch[0, i], scratch[1, i], scratch[2, i] = cell_measures(
+                V[j, i], PX[j, i], PY[j, i], c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy
+            )
     row = empty_row()
     bad = -1
     first, last = lb, la
     for i in range(la, lb):
-        v = V1[j, i]
+        v = V[j, i]
         if st[j, i] != CORE:
             if v > 0.0:
                 first = min(first, i)
                 last = i + 1
             continue
-        px = PX1[j, i]
-        py = PY1[j, i]
+        px = PX[j, i]
+        py = PY[j, i]
         if not (math.isfinite(v) and math.isfinite(px) and math.isfinite(py)):
             if bad < 0:
                 bad = i
@@ -667,10 +679,10 @@ def _mass_row(
             continue
         first = min(first, i)
         last = i + 1
-        row = add_cell(row, i, px != 0.0 or py != 0.0, lam_c[i], w2_c[i], ke_c[i])
+        row = add_cell(row, i, px != 0.0 or py != 0.0, scratch[0, i], scratch[1, i],
+                       scratch[2, i])  # fmt: skip
     store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)
-    ra[j] = first
-    rb[j] = last
+    return first, last
 
 
 @njit(cache=True, error_model="numpy")
@@ -704,13 +716,13 @@ def _leaving(st, la, lb, j, dt, dx, dy, XM, YM, held, fac):
 
 @njit(cache=True, forceinline=True, error_model="numpy")
 def empty_row():
-    """The measures of a row before any cell: see :func:`measure_cell`."""
+    """The measures of a row before any cell: see :func:`add_cell`."""
     return 0.0, 0.0, 0.0, -1, 0
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
 def store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r):
-    """Row ``j``'s measures (:func:`measure_cell`) and first non-finite column ``bad``
+    """Row ``j``'s measures (:func:`add_cell`) and first non-finite column ``bad``
     into the per-row arrays; the top speed is the root of the top squared speed."""
     lam, ke, top2, arg, moving = row
     lam_r[j] = lam
@@ -756,13 +768,6 @@ def add_cell(row, i, moving, lam_i, w2, ke_i):
             top2 = w2
             arg = i
     return lam, ke, top2, arg, count
-
-
-@njit(cache=True, forceinline=True, error_model="numpy")
-def measure_cell(row, i, v, px, py, c2, gx, gy, g, rdx, rdy):
-    """Add wet cell ``i`` (``v > 0``) to a row's measures (see :func:`add_cell`)."""
-    lam_i, w2, ke_i = cell_measures(v, px, py, c2, gx, gy, g, rdx, rdy)
-    return add_cell(row, i, px != 0.0 or py != 0.0, lam_i, w2, ke_i)
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
