@@ -65,7 +65,7 @@ def hll_flux(WL, uL, vL, WR, uR, vR, c2, g):
     mR = VR * uR
     pL = mL * uL + 0.5 * g * WL * WL
     pR = mR * uR + 0.5 * g * WR * WR
-    inv = 1.0 / (sR - sL)  # not used where sR = sL (both dry, or one side supersonic)
+    inv = 1.0 / (sR - sL)  # used only where sL < 0 < sR
     mass_star = (sR * mL - sL * mR + sL * sR * (VR - VL)) * inv
     mom_star = (sR * pL - sL * pR + sL * sR * (mR - mL)) * inv
     mass = mL if sL >= 0.0 else (mR if sR <= 0.0 else mass_star)
