@@ -534,13 +534,13 @@ def _stage(
     fill_looped_flags(held, fac, ghosts)
     if parallel:
         mass_update(
-            V, st, lo, hi, r0, r1, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
+            V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
             final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
             rows[4], rows[5], ra, rb, chunks, buffers,
         )  # fmt: skip
     else:
         mass_update_serial(
-            V, st, lo, hi, r0, r1, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
+            V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
             final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
             rows[4], rows[5], ra, rb, chunks, buffers,
         )  # fmt: skip

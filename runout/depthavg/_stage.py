@@ -543,7 +543,7 @@ def _limited_flux(f, k_here, k_there, held_here, held_there, outward):
 
 
 def _mass_update(
-    V, st, lo, hi, j0, j1, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
+    V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
     final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, ra, rb,
     chunks, buffers,
 ):  # fmt: skip
@@ -553,15 +553,15 @@ def _mass_update(
     the momentum of pass 2 was built for the uncut fluxes; it is rescaled to the
     volume that actually arrived, keeping the velocity of pass 2, so that a cell next
     to a draining one does not receive momentum without the mass that carries it.
-    Rows ``chunks[c] <= j < chunks[c + 1]`` per chunk (those with active cells, split
-    as for the sweep; ``buffers[c]`` is chunk ``c``'s scratch, at least 4 rows of
-    the raster's width); ``outflow[j]`` receives the volume (m³) that left row ``j``
+    Rows ``chunks[c] <= j < chunks[c + 1]`` per chunk (the rows with active cells,
+    split as for the sweep; ``buffers[c]`` is chunk ``c``'s scratch, at least 3 rows
+    of the raster's width); ``outflow[j]`` receives the volume (m³) that left row ``j``
     through open boundaries.
 
     The ``final`` stage of a step (with Heun's average ``(Vb + V1)/2`` if
     ``heun_final``) also measures the new state per row (CFL rate,
     kinetic energy, top speed and its column, moving cells, first non-finite column)
-    and the occupied columns ``ra[j]:rb[j]`` (``V1 > 0``) of rows ``j0:j1``. (Arrays,
+    and the occupied columns ``ra[j]:rb[j]`` (``V1 > 0``) of these rows. (Arrays,
     not a tuple: writes through a tuple unpacked inside a Numba parfor are lost.)
     The per-cell work is branch-free over unsigned columns (vectorised); the sums and
     the top speed's column are then taken in column order, as a plain loop would.
