@@ -51,15 +51,18 @@ FROUDE_FAST = 0.75
 """Above this Froude number a cell is reconstructed bed-parallel only."""
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy")
 def minmod3(a, b, theta):
-    """Generalised minmod limiter of the one-sided differences ``a`` and ``b``."""
-    if a * b <= 0.0:
-        return 0.0
+    """Generalised minmod limiter of the one-sided differences ``a`` and ``b``.
+
+    Branch-free (both signs computed, one selected), so that the loops over a row
+    vectorise.
+    """
     c = 0.5 * (a + b)
-    if a > 0.0:
-        return min(theta * a, c, theta * b)
-    return max(theta * a, c, theta * b)
+    up = min(theta * a, c, theta * b)
+    down = max(theta * a, c, theta * b)
+    limited = up if a > 0.0 else down
+    return 0.0 if a * b <= 0.0 else limited
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
@@ -137,16 +140,6 @@ def hydrostatic_weight(Vc, zc, c2c, sc, speed2, Vm, zm, c2m, sm, Vp, zp, c2p, sp
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
-def _minmod_select(a, b, theta):
-    """:func:`minmod3` without branches (both signs computed, one selected)."""
-    c = 0.5 * (a + b)
-    up = min(theta * a, c, theta * b)
-    down = max(theta * a, c, theta * b)
-    limited = up if a > 0.0 else down
-    return 0.0 if a * b <= 0.0 else limited
-
-
-@njit(cache=True, forceinline=True, error_model="numpy")
 def cell_slopes(C, M, P, thr, theta):
     """Limited differences of a cell along one axis (second order).
 
@@ -172,10 +165,10 @@ def cell_slopes(C, M, P, thr, theta):
     utm = ut if closed_m else utm
     unp = -un if closed_p else unp
     utp = ut if closed_p else utp
-    dW = _minmod_select(Wc - Wm, Wp - Wc, theta)
-    de = _minmod_select(eta - etam, etap - eta, theta)
-    dun = _minmod_select(un - unm, unp - un, theta)
-    dut = _minmod_select(ut - utm, utp - ut, theta)
+    dW = minmod3(Wc - Wm, Wp - Wc, theta)
+    de = minmod3(eta - etam, etap - eta, theta)
+    dun = minmod3(un - unm, unp - un, theta)
+    dut = minmod3(ut - utm, utp - ut, theta)
     flat = Wc <= 0.0 or sc == OPEN
     film = flat or Vc * cthc < thr
     return (
