@@ -59,7 +59,8 @@ ACC_LAMBDA = 7
 ACC_MAX_SPEED = 8
 ACC_STILL_STEPS = 9
 ACC_PEAK_KINETIC = 10
-ACC_SIZE = 11
+ACC_THICK_SPEED = 11
+ACC_SIZE = 12
 
 
 # -- geometry --------------------------------------------------------------------------
@@ -139,6 +140,55 @@ def cell_geometry(z, st, dx, dy, c2, cth, gx, gy, j0, j1):
             cth[j, i] = math.sqrt(c2[j, i])
 
 
+@njit(cache=True)
+def _difference(a, b, sa, sb, spacing):
+    """Centred difference of a cell's neighbours ``a`` (behind) and ``b`` (ahead) of
+    status ``sa, sb``, divided by the distance between them; one-sided (from the cell's
+    own value, passed as the closed side) next to a closed node."""
+    if sa != CLOSED and sb != CLOSED:
+        return (b - a) / (2.0 * spacing)
+    return (b - a) / spacing
+
+
+@njit(cache=True)
+def bed_curvature(gx, gy, st, dx, dy, hxx, hxy, hyy, j0, j1):
+    """Second derivatives of the bed, rows ``j0 <= j < j1``, from the bed gradient.
+
+    Centred differences of the cell gradients of :func:`cell_geometry` (one-sided
+    next to closed nodes, zero between two closed ones): the stencil spans two cells
+    on each side, ``z_xx ≈ (z[i+2] − 2 z[i] + z[i−2]) / (2 dx)²``, which smooths the
+    noise of a DEM over 4 cells (20 m at 5 m) while resolving bends of larger radius.
+    ``hxy`` is the mean of the two mixed differences.
+    """
+    NY, NX = gx.shape
+    for j in range(max(j0, 1), min(j1, NY - 1)):
+        for i in range(1, NX - 1):
+            if st[j, i] == CLOSED:
+                continue
+            sw, se, ss, sn = st[j, i - 1], st[j, i + 1], st[j - 1, i], st[j + 1, i]
+            if sw == CLOSED and se == CLOSED:
+                xx, yx = 0.0, 0.0
+            else:
+                w = gx[j, i] if sw == CLOSED else gx[j, i - 1]
+                e = gx[j, i] if se == CLOSED else gx[j, i + 1]
+                xx = _difference(w, e, sw, se, dx)
+                w = gy[j, i] if sw == CLOSED else gy[j, i - 1]
+                e = gy[j, i] if se == CLOSED else gy[j, i + 1]
+                yx = _difference(w, e, sw, se, dx)
+            if ss == CLOSED and sn == CLOSED:
+                yy, xy = 0.0, 0.0
+            else:
+                s = gy[j, i] if ss == CLOSED else gy[j - 1, i]
+                n = gy[j, i] if sn == CLOSED else gy[j + 1, i]
+                yy = _difference(s, n, ss, sn, dy)
+                s = gx[j, i] if ss == CLOSED else gx[j - 1, i]
+                n = gx[j, i] if sn == CLOSED else gx[j + 1, i]
+                xy = _difference(s, n, ss, sn, dy)
+            hxx[j, i] = xx
+            hyy[j, i] = yy
+            hxy[j, i] = 0.5 * (xy + yx)
+
+
 # -- ghosts ----------------------------------------------------------------------------
 @njit(cache=True)
 def fill_ghosts(V, PX, PY, ghosts, j0, j1):
@@ -203,61 +253,33 @@ def copy_active(src, dst, lo, hi, j0, j1, pad, parallel=True):
 
 
 @njit(cache=True)
-def measure(state, c2, gx, gy, st, lo, hi, g, dx, dy, rows, parallel=True):
-    """Per row: CFL rate, kinetic energy, max speed (and column), moving cells, first NaN."""
+def measure(state, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, rows,
+            parallel=True):  # fmt: skip
+    """Per row: CFL rate, kinetic energy, max speed (and column), moving cells, first NaN,
+    and for the rest test the top speed of thick cells and the cells newly reached
+    (:func:`~runout.depthavg._stage.measure_row`)."""
+    V, PX, PY = state
+    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r = rows
     if parallel:
-        _measure(
-            state[0],
-            state[1],
-            state[2],
-            c2,
-            gx,
-            gy,
-            st,
-            lo,
-            hi,
-            g,
-            dx,
-            dy,
-            rows[0],
-            rows[1],
-            rows[2],
-            rows[3],
-            rows[4],
-            rows[5],
-        )
+        _measure(V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival,
+                 lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r)  # fmt: skip
     else:
-        _measure_serial(
-            state[0],
-            state[1],
-            state[2],
-            c2,
-            gx,
-            gy,
-            st,
-            lo,
-            hi,
-            g,
-            dx,
-            dy,
-            rows[0],
-            rows[1],
-            rows[2],
-            rows[3],
-            rows[4],
-            rows[5],
-        )
+        _measure_serial(V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr,
+                        arrival, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r,
+                        new_r)  # fmt: skip
 
 
 def _measure_kernel(
-    V, PX, PY, c2, gx, gy, st, lo, hi, g, dx, dy, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r
-):
+    V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival,
+    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r,
+):  # fmt: skip
     NY, NX = V.shape
     rdx, rdy = 1.0 / dx, 1.0 / dy
     for j in prange(NY):
         scratch = np.empty((3, NX if lo[j] < hi[j] else 0))
-        measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, j, lo[j], hi[j], scratch,
-                    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)  # fmt: skip
+        measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, lo[j], hi[j], scratch,
+                    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r,
+                    new_r)  # fmt: skip
 
 
 _measure, _measure_serial = parallel_and_serial(_measure_kernel)
@@ -481,6 +503,8 @@ def _stage(
     t,
     rho,
     arrival,
+    curvature,
+    kacc,
 ):
     """One stage ``dst = src + dt L(src)`` with friction; returns the volume to open boundaries.
 
@@ -491,8 +515,8 @@ def _stage(
     """
     V, PX, PY = src
     V1, PX1, PY1 = dst
-    z, c2, cth, gx, gy, zfx, zfy, st = geom
-    XM, YM = faces
+    z, c2, cth, gx, gy, zfx, zfy, st, hxx, hxy, hyy = geom
+    XM, YM, ADX, ADY = faces
     held, fac, outflow, DPX, DPY, UX, UY, BX, BY = work
     lo, hi, ra, rb, bounds = active
     NY = V.shape[0]
@@ -519,30 +543,34 @@ def _stage(
             V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
             lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
             XM, YM, PX1, PY1, held, heun_final, base[0], base[1], base[2], DPX, DPY,
+            hxx, hxy, hyy, curvature, ADX, ADY,
         )  # fmt: skip
     else:
         sweep_serial(
             V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
             lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
             XM, YM, PX1, PY1, held, heun_final, base[0], base[1], base[2], DPX, DPY,
+            hxx, hxy, hyy, curvature, ADX, ADY,
         )  # fmt: skip
     fill_looped_flags(held, fac, ghosts)
     if parallel:
-        outflow_factors(V, st, lo, hi, r0, r1, dt, dx, dy, XM, YM, held, fac)
+        outflow_factors(V, st, lo, hi, r0, r1, dt, dx, dy, XM, YM, held, fac, ADX, ADY)
     else:
-        outflow_factors_serial(V, st, lo, hi, r0, r1, dt, dx, dy, XM, YM, held, fac)
+        outflow_factors_serial(V, st, lo, hi, r0, r1, dt, dx, dy, XM, YM, held, fac, ADX, ADY)
     fill_looped_flags(held, fac, ghosts)
     if parallel:
         mass_update(
             V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
             final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
-            rows[4], rows[5], ra, rb, chunks, buffers,
+            rows[4], rows[5], ra, rb, chunks, buffers, ADX, ADY, peaks[3], arrival,
+            rows[6], rows[7], kacc,
         )  # fmt: skip
     else:
         mass_update_serial(
             V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
             final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
-            rows[4], rows[5], ra, rb, chunks, buffers,
+            rows[4], rows[5], ra, rb, chunks, buffers, ADX, ADY, peaks[3], arrival,
+            rows[6], rows[7], kacc,
         )  # fmt: skip
     return outflow[r0:r1].sum()
 
@@ -574,7 +602,8 @@ def advance(
 
     ``settings`` (float64) = dx, dy, g, cfl, thr, theta, fixed_dt, rho, arrival,
     rest_speed, entrainment, energy_budget, max_dt, inflow_end, zmin, order, halo,
-    stop_fraction, threads (the number of row chunks of the parallel kernels; no
+    stop_fraction, threads, curvature (1: the centripetal part in the basal normal
+    stress) (threads: the number of row chunks of the parallel kernels; no
     ``numba.get_num_threads`` in here: a compiled call of it is a dynamic global and
     would keep this function out of the cache).
     Returns ``(t, steps, status)``; ``where`` receives ``(row, column)`` of a failure.
@@ -599,9 +628,13 @@ def advance(
     halo = int(settings[16])
     stop_fraction = settings[17]
     threads = max(1, int(settings[18]))
+    curvature = settings[19] != 0.0
+    # the acceleration term of the CFL rate (cell_measures); none with a fixed step, whose
+    # Courant number is then the plain wave rate times dt
+    kacc = 0.0 if fixed_dt > 0.0 else 4.0 * g * cfl / min(dx, dy)
     lo, hi, ra, rb, bounds = active
-    z, c2, cth, gx, gy, zfx, zfy, st = geom
-    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r = rows
+    z, c2, cth, gx, gy, zfx, zfy, st, hxx, hxy, hyy = geom
+    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r = rows
     cell_area = dx * dy
     steps = 0
     status = -1
@@ -622,14 +655,14 @@ def advance(
         out = _stage(
             state, stage1, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
             order, g, thr, theta, kind, params, False, order == 1, par, parts,
-            peaks, t, rho, arrival,
+            peaks, t, rho, arrival, curvature, kacc,
         )  # fmt: skip
         new = stage1
         if order == 2:
             out2 = _stage(
                 stage1, stage2, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
                 order, g, thr, theta, kind, params, True, True, par, parts,
-                peaks, t, rho, arrival,
+                peaks, t, rho, arrival, curvature, kacc,
             )  # fmt: skip
             out = 0.5 * (out + out2)
             new = stage2
@@ -665,6 +698,7 @@ def advance(
                 j1 = min(z.shape[0], bounds[1] + 2)
                 face_beds(z, st, zfx, zfy, j0, j1)
                 cell_geometry(z, st, dx, dy, c2, cth, gx, gy, j0, j1)
+                bed_curvature(gx, gy, st, dx, dy, hxx, hxy, hyy, j0, j1)
         t += dt
         steps += 1
         update_active(state[0], lo, hi, halo, ra, rb, bounds, inflow, par, False)
@@ -674,14 +708,24 @@ def advance(
         top = _row_max(sp_r, r0, r1)
         acc[ACC_MAX_SPEED] = top
         acc[ACC_PEAK_SPEED] = max(acc[ACC_PEAK_SPEED], top)
-        # at rest: no cell moved in two consecutive steps (a fixed point: every cell
-        # held, every face locked); everything slower than rest_speed after moving; or
-        # the kinetic energy below stop_fraction of its peak
+        # at rest: nothing moved in two consecutive steps (a fixed point: every cell
+        # held, every face locked); or, after moving, every cell at least `arrival`
+        # thick slower than rest_speed and the front (the cells reaching `arrival`)
+        # not advancing (films may drain on for ever on slopes steeper than the
+        # friction angle: they do not keep a run going); or, if asked, the kinetic
+        # energy below stop_fraction of its peak
         acc[ACC_STILL_STEPS] = acc[ACC_STILL_STEPS] + 1.0 if mov_r[r0:r1].sum() == 0 else 0.0
+        thick_top = _row_max(tk_r, r0, r1)
+        acc[ACC_THICK_SPEED] = thick_top
         if rest_speed >= 0.0 and t >= inflow_end:
+            settled = (
+                acc[ACC_PEAK_SPEED] > 2.0 * rest_speed
+                and thick_top < rest_speed
+                and new_r[r0:r1].sum() == 0
+            )
             if (
                 acc[ACC_STILL_STEPS] >= 2.0
-                or (acc[ACC_PEAK_SPEED] > 2.0 * rest_speed and top < rest_speed)
+                or settled
                 or (stop_fraction > 0.0 and ke < stop_fraction * acc[ACC_PEAK_KINETIC])
             ):
                 status = AT_REST

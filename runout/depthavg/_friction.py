@@ -34,7 +34,7 @@ RELATIVE_TOLERANCE = 1e-13
 
 
 @njit(cache=True, error_model="numpy")
-def _stage(target, c, V, h, L, cth, tau0, weight, kind, params):
+def _stage(target, c, V, h, L, normal, tau0, weight, kind, params):
     """Solve ``q + c·R(q) = target`` for ``q`` in ``[0, target]`` (``target > 0``).
 
     Voellmy's ``R`` is quadratic in ``q`` and solved in closed form; the other models by
@@ -45,7 +45,7 @@ def _stage(target, c, V, h, L, cth, tau0, weight, kind, params):
         return 2.0 * target / (1.0 + math.sqrt(1.0 + 4.0 * a * target))
     lo, glo = 0.0, -target
     hi = target
-    ghi = c * weight * (basal_resistance(kind, params, h, hi / V * L, cth) - tau0)
+    ghi = c * weight * (basal_resistance(kind, params, h, hi / V * L, normal) - tau0)
     if ghi <= 0.0:  # no rate-dependent resistance
         return target
     side = 0
@@ -55,7 +55,7 @@ def _stage(target, c, V, h, L, cth, tau0, weight, kind, params):
             q = 0.5 * (lo + hi)
         else:
             q = (lo * ghi - hi * glo) / (ghi - glo)
-        gq = q + c * weight * (basal_resistance(kind, params, h, q / V * L, cth) - tau0) - target
+        gq = q + c * weight * (basal_resistance(kind, params, h, q / V * L, normal) - tau0) - target
         if abs(gq) <= RELATIVE_TOLERANCE * target or hi - lo <= RELATIVE_TOLERANCE * hi:
             break
         if gq > 0.0:
@@ -72,7 +72,7 @@ def _stage(target, c, V, h, L, cth, tau0, weight, kind, params):
 
 
 @njit(cache=True, error_model="numpy")
-def apply_friction(V, Px0, Py0, Px, Py, cth, gx, gy, dt, kind, params):
+def apply_friction(V, Px0, Py0, Px, Py, cth, normal, gx, gy, dt, kind, params):
     """Momentum after basal resistance over ``dt``.
 
     Parameters
@@ -85,6 +85,10 @@ def apply_friction(V, Px0, Py0, Px, Py, cth, gx, gy, dt, kind, params):
         Momentum after the explicit flux and bed-slope update (m²/s).
     cth : float
         Cosine of the bed slope.
+    normal : float
+        Bed-normal stress over ``ρ g h`` (``cosθ`` on a plane; with the centripetal
+        part on curved beds). Where it is not positive the material is airborne: no
+        basal resistance at all.
     gx, gy : float
         Bed gradient components.
     dt : float
@@ -97,7 +101,7 @@ def apply_friction(V, Px0, Py0, Px, Py, cth, gx, gy, dt, kind, params):
     Px, Py : float
         The new momentum; exactly zero when the cell is brought to (or stays at) rest.
     """
-    if kind == FRICTIONLESS:
+    if kind == FRICTIONLESS or normal <= 0.0:
         return Px, Py
     p = math.sqrt(Px * Px + Py * Py)
     if p == 0.0:
@@ -108,17 +112,17 @@ def apply_friction(V, Px0, Py0, Px, Py, cth, gx, gy, dt, kind, params):
     slope_along = gx * ex + gy * ey
     L = math.sqrt(1.0 + slope_along * slope_along)
     weight = 1.0 / (params[0] * cth * L)
-    tau0 = basal_resistance(kind, params, h, 0.0, cth)
+    tau0 = basal_resistance(kind, params, h, 0.0, normal)
     p0 = Px0 * ex + Py0 * ey
     drive = (p - p0) / dt - weight * tau0
     b1 = p0 + GAMMA * dt * drive
     if b1 <= 0.0:
         p1 = 0.0
     else:
-        p1 = _stage(b1, GAMMA * dt, V, h, L, cth, tau0, weight, kind, params)
+        p1 = _stage(b1, GAMMA * dt, V, h, L, normal, tau0, weight, kind, params)
     k1 = (p1 - p0) / (GAMMA * dt)
     b2 = p0 + dt * (1.0 - GAMMA) * k1 + GAMMA * dt * drive
     if b2 <= 0.0:
         return 0.0, 0.0
-    p2 = _stage(b2, GAMMA * dt, V, h, L, cth, tau0, weight, kind, params)
+    p2 = _stage(b2, GAMMA * dt, V, h, L, normal, tau0, weight, kind, params)
     return p2 * ex, p2 * ey

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from landlab import NodeStatus, RasterModelGrid
 
-from runout.depthavg._driver import cell_geometry, face_beds
+from runout.depthavg._driver import bed_curvature, cell_geometry, face_beds
 from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN
 
 PAD = 2
@@ -119,7 +119,8 @@ class Geometry:
 
     ``zfx`` and ``zfy`` hold per X and Y face the continuous and the hydrostatic face
     bed (first axis: two planes, so that the face loops read them contiguously; see
-    :func:`~runout.depthavg._driver.face_beds`).
+    :func:`~runout.depthavg._driver.face_beds`). ``hxx, hxy, hyy`` are the second
+    derivatives of the bed (1/m; :func:`~runout.depthavg._driver.bed_curvature`).
     """
 
     z: np.ndarray
@@ -129,9 +130,15 @@ class Geometry:
     gy: np.ndarray
     zfx: np.ndarray
     zfy: np.ndarray
+    hxx: np.ndarray
+    hxy: np.ndarray
+    hyy: np.ndarray
 
     def as_tuple(self, status: np.ndarray) -> tuple:
-        return (self.z, self.c2, self.cth, self.gx, self.gy, self.zfx, self.zfy, status)
+        return (
+            self.z, self.c2, self.cth, self.gx, self.gy, self.zfx, self.zfy, status,
+            self.hxx, self.hxy, self.hyy,
+        )  # fmt: skip
 
 
 def build_geometry(layout: Layout, elevation: np.ndarray, dx: float, dy: float) -> Geometry:
@@ -161,7 +168,14 @@ def build_geometry(layout: Layout, elevation: np.ndarray, dx: float, dy: float) 
     cell_geometry(z, st, float(dx), float(dy), c2, cth, gx, gy, 0, NY)
     for a in (c2, cth, gx, gy):
         a[gj[open_ghost], gi[open_ghost]] = a[sj[open_ghost], si[open_ghost]]
-    return Geometry(z=z, c2=c2, cth=cth, gx=gx, gy=gy, zfx=zfx, zfy=zfy)
+    hxx, hxy, hyy = (np.zeros((NY, NX)) for _ in range(3))
+    bed_curvature(gx, gy, st, float(dx), float(dy), hxx, hxy, hyy, 0, NY)
+    for a in (hxx, hxy, hyy):
+        a[gj[open_ghost], gi[open_ghost]] = a[sj[open_ghost], si[open_ghost]]
+    layout.fill_halo(hxx)
+    layout.fill_halo(hxy)
+    layout.fill_halo(hyy)
+    return Geometry(z=z, c2=c2, cth=cth, gx=gx, gy=gy, zfx=zfx, zfy=zfy, hxx=hxx, hxy=hxy, hyy=hyy)
 
 
 def bed_surface_area(grid: RasterModelGrid) -> np.ndarray:

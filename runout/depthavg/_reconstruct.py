@@ -120,15 +120,28 @@ def hydrostatic_weight(Vc, zc, c2c, sc, speed2, Vm, zm, c2m, sm, Vp, zp, c2p, sp
     the square of its velocity (map axes), and ``m``/``p`` the neighbours behind and
     ahead along the axis. 1 for a level surface of slow material, 0 for a surface
     parallel to the bed or a fast flow (see the module docstring). A closed neighbour
-    mirrors the cell; a dry neighbour above the cell's surface counts as level with
-    it. Branch-free, so that the loop over a row vectorises.
+    mirrors the cell; next to a dry neighbour above the cell's surface the ratio is
+    the other side's alone. Branch-free, so that the loop over a row vectorises.
     """
     Wc = c2c * Vc
     eta = zc + Wc
+    # a dry neighbour above the surface (a shoreline, or the upper edge of a layer on a
+    # slope): the ratio is taken on the other side alone, so that a film on a slope
+    # below a dry cell stays bed-parallel (with the two-sided ratio it would be counted
+    # half level and feel a spurious push down the slope) while a lake's shoreline
+    # stays level
+    above_m = Vm <= 0.0 and zm >= eta and sm != CLOSED
+    above_p = Vp <= 0.0 and zp >= eta and sp != CLOSED
     zm, _, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
     zp, _, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
     bed_rise = abs(zp - zm)
     ratio = abs(etap - etam) / bed_rise
+    rise_p = abs(zp - zc)
+    rise_m = abs(zc - zm)
+    one_sided_p = abs(etap - eta) / rise_p
+    one_sided_m = abs(eta - etam) / rise_m
+    ratio = one_sided_p if (above_m and not above_p and rise_p > 0.0) else ratio
+    ratio = one_sided_m if (above_p and not above_m and rise_m > 0.0) else ratio
     beta = (PARALLEL_RATIO - ratio) / (PARALLEL_RATIO - LEVEL_RATIO)
     beta = min(1.0, max(0.0, beta))
     froude = math.sqrt(speed2 / (g * c2c * Wc))

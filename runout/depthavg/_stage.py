@@ -50,7 +50,15 @@ from runout.depthavg._reconstruct import (
 )
 from runout.depthavg._riemann import hll_flux, wall_flux
 from runout.depthavg._twin import parallel_and_serial
-from runout.rheology.kernels import FRICTIONLESS
+from runout.rheology.kernels import (
+    BINGHAM,
+    CHEN,
+    COULOMB,
+    FRICTIONLESS,
+    JOHNSON,
+    QUADRATIC,
+    VOELLMY,
+)
 
 PARAMETER_SLOTS = 8
 """Length of the rheology parameter vector the kernels take (padded; held as a tuple)."""
@@ -172,7 +180,7 @@ def _riemann_face(C0, C1, S0, S1, zf, zs, g):
     zs = max(zs, eta1) if (V0 <= 0.0 and V1 > 0.0 and z0 >= eta1) else zs
     WL, zL, uL, vL = face_state(V0, z0, c20, un0, ut0, b0, S0, zf, zs, 1)
     WR, zR, uR, vR = face_state(V1, z1, c21, un1, ut1, b1, S1, zf, zs, -1)
-    m, p, t = hll_flux(WL, uL, vL, WR, uR, vR, max(c20, c21), g)
+    m, p, t = hll_flux(WL, uL, vL, WR, uR, vR, c20, c21, g)
     return WL, zL, uL, WR, zR, uR, m, p, t
 
 
@@ -276,17 +284,75 @@ def _row_slopes(V, z, c2, cth, st, UN, UT, B, j, a, b, dj, di, thr, theta, S):
         )
 
 
+@njit(cache=True, forceinline=True, error_model="numpy")
+def _hold(Va, za, c2a, ctha, Vb, zb, c2b, cthb, g, spacing, static):
+    """Driving force and static resistance across a face, per unit map area and density.
+
+    ``Va, za, c2a, ctha`` and ``Vb, zb, c2b, cthb`` are the volume per map area, bed,
+    ``cos²θ`` and ``cosθ`` of the two cells, ``spacing`` their distance and
+    ``static = (A/ρ, B)`` the static resistance ``τ_b(h, 0) = A + B ρ g h cosθ`` of
+    the rheology (:func:`static_coefficients`). The drive is ``g W_f |Δη| / spacing``
+    (``W = h cosθ``, ``η = z + W``, ``W_f`` the mean of the two cells); the resistance
+    the mean over the two cells of ``τ_b(h, 0) / (ρ cosθ)``, over
+    ``L = sqrt(1 + (Δz/spacing)²)`` (the bed-parallel length per map length).
+    """
+    A, Bc = static
+    Wa = c2a * Va
+    Wb = c2b * Vb
+    drive = 0.5 * g * (Wa + Wb) * abs((zb + Wb) - (za + Wa)) / spacing
+    ra = A / ctha + Bc * g * Va * ctha
+    rb = A / cthb + Bc * g * Vb * cthb
+    slope = (zb - za) / spacing
+    return drive, 0.5 * (ra + rb) / math.sqrt(1.0 + slope * slope)
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def face_admissible(Va, za, c2a, ctha, Vb, zb, c2b, cthb, g, spacing, static):
+    """Whether the basal resistance at rest can hold the surface step across a face.
+
+    Arguments as :func:`_hold`. Holding a step is what a yield stress or a friction
+    angle does at rest; a face that is held and whose two cells are held carries no
+    mass, so that a deposit is an equilibrium of the scheme face by face (statically
+    admissible where it is at rest). Branch-free.
+    """
+    drive, resistance = _hold(Va, za, c2a, ctha, Vb, zb, c2b, cthb, g, spacing, static)
+    return drive <= resistance
+
+
+@njit(cache=True, error_model="numpy")
+def static_coefficients(kind, pt):
+    """``(A/ρ, B)`` of the static basal resistance ``τ_b(h, 0) = A + B ρ g h cosθ``.
+
+    (Coulomb: cohesion and ``(1 − r_u) tanφ``; Voellmy: 0 and μ; Bingham, Johnson and
+    the quadratic law: the yield stress and 0; Chen: ``c cosφ`` and ``sinφ``; the
+    others hold nothing.)
+    """
+    rho = pt[0]
+    if kind == COULOMB:
+        return pt[1] / rho, pt[2]
+    if kind == VOELLMY:
+        return 0.0, pt[1]
+    if kind == BINGHAM or kind == JOHNSON or kind == QUADRATIC:
+        return pt[1] / rho, 0.0
+    if kind == CHEN:
+        return pt[1] / rho, pt[2]
+    return 0.0, 0.0
+
+
 @njit(cache=True, error_model="numpy")
 def _row_faces(V, z, c2, cth, st, UN, UT, B, zf, F, j, a, b, dj, di, g, thr, S0, S1,
-               fm, fl, fr, ft, store):  # fmt: skip
+               fm, fl, fr, ft, store, AD, spacing, static):  # fmt: skip
     """Faces between cells ``(j, i)`` and ``(j + dj, i + di)``, ``a <= i < b``.
 
     Y faces (``dj, di = 1, 0``; ``UN, UT, B`` = ``UY, UX, BY``, face beds ``zfy``, mass
     fluxes ``YM``) or x faces (``0, 1``; ``UX, UY, BX``, ``zfx``, ``XM``). ``fm, fl,
     fr, ft`` receive the mass flux, the normal momentum flux seen by the cell behind
     and by the cell ahead, and the tangential momentum flux; with ``store`` the mass
-    flux also goes into ``F``. ``S0[:, i]`` and ``S1[:, i + di]`` are the limited
-    differences of the two cells along the face normal (zeros at first order).
+    flux also goes into ``F``, and whether the face is held at rest
+    (:func:`face_admissible`; ``spacing`` the distance of the cells, ``static`` the
+    rheology's static coefficients) into ``AD``. ``S0[:, i]`` and ``S1[:, i + di]`` are
+    the limited differences of the two cells along the face normal (zeros at first
+    order).
     """
     if a >= b:
         return
@@ -308,6 +374,11 @@ def _row_faces(V, z, c2, cth, st, UN, UT, B, zf, F, j, a, b, dj, di, g, thr, S0,
     if store:
         for i in range(np.uint64(a), np.uint64(b)):
             F[j, i] = fm[i]
+            AD[j, i] = face_admissible(
+                V[j, i], z[j, i], c2[j, i], cth[j, i],
+                V[j + dj, i + step], z[j + dj, i + step], c2[j + dj, i + step],
+                cth[j + dj, i + step], g, spacing, static,
+            )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -348,7 +419,8 @@ BUFFER_ROWS = 24
 def _sweep(
     V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
     lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
-    XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
+    XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY, hxx, hxy, hyy, curvature,
+    ADX, ADY,
 ):  # fmt: skip
     """Pass 2: faces and momentum, rows ``chunks[c] <= j < chunks[c + 1]`` per chunk.
 
@@ -362,6 +434,7 @@ def _sweep(
             V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
             lo, hi, chunks[c], chunks[c + 1], buffers[c], order, g, thr, theta, dt, dx, dy,
             kind, pt, XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
+            hxx, hxy, hyy, curvature, ADX, ADY,
         )  # fmt: skip
 
 
@@ -369,7 +442,8 @@ def _sweep(
 def sweep_rows(
     V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
     lo, hi, j0, j1, buffer, order, g, thr, theta, dt, dx, dy, kind, pt,
-    XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
+    XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY, hxx, hxy, hyy, curvature,
+    ADX, ADY,
 ):  # fmt: skip
     """Faces and momentum of rows ``j0 <= j < j1`` (one chunk of :func:`sweep`).
 
@@ -395,13 +469,14 @@ def sweep_rows(
     am, al, ar, at = buffer[4], buffer[5], buffer[6], buffer[7]
     xm, xl, xr, xt = buffer[8], buffer[9], buffer[10], buffer[11]
     y_here, y_next, sx = buffer[12:16], buffer[16:20], buffer[20:24]
+    static = static_coefficients(kind, pt)
     a, b = _row_union(lo, hi, j0 - 1, j0)
     # the faces below the chunk (their mass fluxes belong to the chunk below)
     if second:
         _row_slopes(V, z, c2, cth, st, UY, UX, BY, j0 - 1, a, b, 1, 0, thr, theta, y_here)
         _row_slopes(V, z, c2, cth, st, UY, UX, BY, j0, a, b, 1, 0, thr, theta, y_next)
     _row_faces(V, z, c2, cth, st, UY, UX, BY, zfy, YM, j0 - 1, a, b, 1, 0, g, thr,
-               y_here, y_next, bm, bl, br, bt, False)  # fmt: skip
+               y_here, y_next, bm, bl, br, bt, False, ADY, dy, static)  # fmt: skip
     y_here, y_next = y_next, y_here
     pa, pb = a, b  # the columns of the current row whose y slopes are in y_here
     for j in range(j0, j1):
@@ -413,7 +488,7 @@ def sweep_rows(
                         y_here)  # fmt: skip
             _row_slopes(V, z, c2, cth, st, UY, UX, BY, j + 1, a, b, 1, 0, thr, theta, y_next)
         _row_faces(V, z, c2, cth, st, UY, UX, BY, zfy, YM, j, a, b, 1, 0, g, thr,
-                   y_here, y_next, am, al, ar, at, True)  # fmt: skip
+                   y_here, y_next, am, al, ar, at, True, ADY, dy, static)  # fmt: skip
         pa, pb = a, b
         la, lb = lo[j], hi[j]
         if la < lb:
@@ -422,7 +497,7 @@ def sweep_rows(
                 _row_slopes(V, z, c2, cth, st, UX, UY, BX, j, la - 1, lb + 1, 0, 1, thr,
                             theta, sx)  # fmt: skip
             _row_faces(V, z, c2, cth, st, UX, UY, BX, zfx, XM, j, la - 1, lb, 0, 1, g, thr,
-                       sx, sx, xm, xl, xr, xt, True)  # fmt: skip
+                       sx, sx, xm, xl, xr, xt, True, ADX, dx, static)  # fmt: skip
             for i in range(la, lb):
                 if st[j, i] != CORE:
                     continue
@@ -431,11 +506,24 @@ def sweep_rows(
                 else:
                     base = (0.0, 0.0, 0.0, 0.0, 0.0)
                 px0, py0 = PX[j, i], PY[j, i]
+                gxc, gyc = gx[j, i], gy[j, i]
+                # the momentum flowing in from each neighbour, re-projected onto this
+                # cell's tangent plane (see :func:`bend_rate`)
+                bend = c2[j, i] * (
+                    rdx * bend_rate(xm[i - 1], UX[j, i - 1], UY[j, i - 1], gx[j, i - 1],
+                                    gy[j, i - 1], gxc, gyc)
+                    + rdx * bend_rate(-xm[i], UX[j, i + 1], UY[j, i + 1], gx[j, i + 1],
+                                      gy[j, i + 1], gxc, gyc)
+                    + rdy * bend_rate(bm[i], UX[j - 1, i], UY[j - 1, i], gx[j - 1, i],
+                                      gy[j - 1, i], gxc, gyc)
+                    + rdy * bend_rate(-am[i], UX[j + 1, i], UY[j + 1, i], gx[j + 1, i],
+                                      gy[j + 1, i], gxc, gyc)
+                )  # fmt: skip
+                bed = (c2[j, i], cth[j, i], gxc, gyc, hxx[j, i], hxy[j, i], hyy[j, i])
                 px, py, dpx, dpy = _momentum(
-                    V[j, i], px0, py0, base, cth[j, i], gx[j, i], gy[j, i],
-                    dt, rdx, rdy, thr, kind, pt, heun_final,
+                    V[j, i], px0, py0, base, bed, dt, rdx, rdy, thr, kind, pt, heun_final,
                     xm[i] - xm[i - 1], am[i] - bm[i], xl[i] - xr[i - 1], at[i] - bt[i],
-                    al[i] - br[i], xt[i] - xt[i - 1],
+                    al[i] - br[i], xt[i] - xt[i - 1], bend, g, curvature,
                 )  # fmt: skip
                 PX1[j, i] = px
                 PY1[j, i] = py
@@ -452,9 +540,38 @@ def sweep_rows(
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
+def bend_rate(m, ux, uy, gxn, gyn, gxc, gyc):
+    """Rate at which the inflow through one face changes slope, for its re-projection.
+
+    ``m`` is the mass flux into the cell (m²/s; <= 0: nothing flows in), ``ux, uy``
+    the velocity (map components) of the neighbour it comes from, ``gxn, gyn`` and
+    ``gxc, gyc`` the bed gradients of the neighbour and of the cell. The inflow carries
+    the neighbour's bed-tangent velocity ``w = (u, ∇z_n·u)``; projected onto the
+    cell's tangent plane (normal ``n ∝ (−∇z_c, 1)``) its map components become
+    ``u + cos²θ_c ((∇z_n − ∇z_c)·u) ∇z_c``. This returns ``m (∇z_n − ∇z_c)·u``; the
+    caller multiplies by ``cos²θ_c`` and ``∇z_c``. Branch-free.
+    """
+    rate = m * ((gxn - gxc) * ux + (gyn - gyc) * uy)
+    return rate if m > 0.0 else 0.0
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def normal_stress_factor(ux, uy, cth, hxx, hxy, hyy, g, curvature):
+    """Bed-normal stress over ``ρ g h``: ``cosθ (1 + u_hᵀ (∇∇z) u_h / g)``.
+
+    ``ux, uy`` are the map components of the velocity and ``hxx, hxy, hyy`` the bed's
+    second derivatives. The centripetal part is ``cosθ u_hᵀ (∇∇z) u_h``, the bed's
+    normal curvature along the velocity times the squared speed along the bed (to first
+    order in h/R; positive on concave beds). Without ``curvature``: ``cosθ``.
+    """
+    k = ux * ux * hxx + 2.0 * ux * uy * hxy + uy * uy * hyy
+    return cth * (1.0 + k / g) if curvature else cth
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
 def _momentum(
-    v, px0, py0, base, cth, gx, gy, dt, rdx, rdy, thr, kind, pt, heun_final,
-    dmx, dmy, dnx, dty, dny, dtx,
+    v, px0, py0, base, bed, dt, rdx, rdy, thr, kind, pt, heun_final,
+    dmx, dmy, dnx, dty, dny, dtx, bend, g, curvature,
 ):  # fmt: skip
     """Momentum of a core cell from its flux differences, with basal resistance.
 
@@ -463,14 +580,26 @@ def _momentum(
     increments ``(ΔPx, ΔPy)``. ``dmx, dmy`` are the differences (right minus left
     face) of the mass fluxes along x and y, ``dnx, dty`` those of the x momentum
     through x and y faces, ``dny, dtx`` those of the y momentum through y and x faces.
+    ``bed`` is ``(cos²θ, cosθ, ∂z/∂x, ∂z/∂y, ∂²z/∂x², ∂²z/∂x∂y, ∂²z/∂y²)`` of the cell and
+    ``bend`` the re-projection of the inflow (the sum of :func:`bend_rate` over the
+    faces, times ``cos²θ``), added along ``∇z`` to the explicit increments. The basal
+    resistance takes the bed-normal stress of :func:`normal_stress_factor` at the
+    velocity the stage (the step, for the final Heun stage) starts from; where it is
+    not positive the material is airborne and feels no basal resistance.
     Returns the new momentum and the explicit increments of this stage. Scalars only:
     for a helper that takes arrays and has branches, Numba keeps a reference-count
     increment and decrement per array argument and call, which in the face loop cost
     more than the whole momentum update.
     """
+    c2, cth, gx, gy, hxx, hxy, hyy = bed
     vs = v - dt * (dmx * rdx + dmy * rdy)
-    dpx = -dt * (dnx * rdx + dty * rdy)
-    dpy = -dt * (dny * rdy + dtx * rdx)
+    # The bed-slope force of the fluxes acts on the stage's volume v; the material the
+    # step brings in (or takes away), vs − v, feels it too: without this the thin rear
+    # of a fast layer, which loses mass every step, gains speed on every step (the
+    # force of v on the mass vs < v) and the front loses it, by O(1) on steep slopes.
+    gravity = dt * g * c2 * (vs - v)
+    dpx = -dt * (dnx * rdx + dty * rdy) + dt * bend * gx - gravity * gx
+    dpy = -dt * (dny * rdy + dtx * rdx) + dt * bend * gy - gravity * gy
     # Depth for friction and the film rule: the tentative new volume, except for a
     # cell at rest, which keeps its volume if it stays held, so that the decision to
     # hold it cannot depend on dt through fluxes the lock will cancel.
@@ -490,18 +619,22 @@ def _momentum(
         px = 0.0
         py = 0.0
     elif kind != FRICTIONLESS:
-        px, py = apply_friction(v_est, px0, py0, px, py, cth, gx, gy, dt, kind, pt)
+        v0 = base[0] if heun_final else v
+        inv = 1.0 / v0 if v0 > 0.0 else 0.0
+        normal = normal_stress_factor(px0 * inv, py0 * inv, cth, hxx, hxy, hyy, g, curvature)
+        px, py = apply_friction(v_est, px0, py0, px, py, cth, normal, gx, gy, dt, kind, pt)
     return px, py, dpx, dpy
 
 
 # -- passes 3 and 4: mass ---------------------------------------------------------------
 @njit(cache=True, forceinline=True, error_model="numpy")
-def _open(a, b):
-    """Whether a face carries mass: not both of its cells (held flags ``a, b``) held."""
-    return not (a == 1 and b == 1)
+def _open(a, b, held_face):
+    """Whether a face carries mass: not both of its cells (held flags ``a, b``) held
+    with the face held too (``held_face``: :func:`face_admissible`)."""
+    return not (a == 1 and b == 1 and held_face == 1)
 
 
-def _outflow_factors(V, st, lo, hi, j0, j1, dt, dx, dy, XM, YM, held, fac):
+def _outflow_factors(V, st, lo, hi, j0, j1, dt, dx, dy, XM, YM, held, fac, ADX, ADY):
     """Pass 3: fraction of its outgoing mass flux each cell can deliver (active rows ``j0:j1``).
 
     Branch-free over unsigned columns (vectorised); cells other than core keep theirs.
@@ -515,29 +648,50 @@ def _outflow_factors(V, st, lo, hi, j0, j1, dt, dx, dy, XM, YM, held, fac):
             a = held[j, i]
             out = 0.0
             f = XM[j, i]
-            out = out + f / dx if (f > 0.0 and _open(a, held[j, i + one])) else out
+            use = f > 0.0 and _open(a, held[j, i + one], ADX[j, i])
+            out = out + f / dx if use else out
             f = XM[j, i - one]
-            out = out - f / dx if (f < 0.0 and _open(a, held[j, i - one])) else out
+            use = f < 0.0 and _open(a, held[j, i - one], ADX[j, i - one])
+            out = out - f / dx if use else out
             f = YM[j, i]
-            out = out + f / dy if (f > 0.0 and _open(a, held[j + 1, i])) else out
+            use = f > 0.0 and _open(a, held[j + 1, i], ADY[j, i])
+            out = out + f / dy if use else out
             f = YM[j - 1, i]
-            out = out - f / dy if (f < 0.0 and _open(a, held[j - 1, i])) else out
+            use = f < 0.0 and _open(a, held[j - 1, i], ADY[j - 1, i])
+            out = out - f / dy if use else out
             out *= dt
             k = 1.0 if out <= V[j, i] else V[j, i] / out
             fac[j, i] = k if st[j, i] == CORE else fac[j, i]
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
-def _limited_flux(f, k_here, k_there, held_here, held_there, outward):
+def _crossing(use, fk, outward, v_here, cth_here, v_there, cth_there, arrival):
+    """Speed ``|fk| / V`` of the material crossing a face, from a donor at least
+    ``arrival`` thick (0 otherwise, or if the face carries nothing).
+
+    ``fk`` is the (limited) mass flux, positive towards ``outward``; the donor is the
+    cell it leaves. Films draining into a deposit do not count (they may never stop on
+    slopes steeper than the friction angle). Branch-free.
+    """
+    out = fk * outward > 0.0
+    v = v_here if out else v_there
+    thick = (v_here * cth_here if out else v_there * cth_there) >= arrival
+    speed = abs(fk) / v
+    return speed if (use and thick and v > 0.0) else 0.0
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def _limited_flux(f, k_here, k_there, held_here, held_there, held_face, outward):
     """A mass flux ``f`` through one face of a cell, scaled by its donor's factor.
 
     ``outward`` is +1 for the cell's face ahead (``f > 0`` leaves the cell) and -1 for
     the face behind; ``k_here``, ``k_there`` are the outflow factors of the cell and
-    its neighbour, ``held_here``, ``held_there`` their held flags. Returns whether the
+    its neighbour, ``held_here``, ``held_there`` their held flags and ``held_face``
+    the face's (:func:`face_admissible`). Returns whether the
     face carries mass (a non-zero flux, not both cells held), the scaled flux and the
     factor. Branch-free.
     """
-    carries = f != 0.0 and _open(held_here, held_there)
+    carries = f != 0.0 and _open(held_here, held_there, held_face)
     k = k_here if f * outward > 0.0 else k_there
     return carries, f * k, k
 
@@ -545,7 +699,7 @@ def _limited_flux(f, k_here, k_there, held_here, held_there, outward):
 def _mass_update(
     V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
     final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, ra, rb,
-    chunks, buffers,
+    chunks, buffers, ADX, ADY, tarr, arrival, tk_r, new_r, kacc,
 ):  # fmt: skip
     """Pass 4: new volumes; films below the threshold keep their mass but no momentum.
 
@@ -572,7 +726,8 @@ def _mass_update(
             _mass_row(
                 V, st, lo[j], hi[j], j, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1,
                 PY1, outflow, final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r,
-                arg_r, mov_r, bad_r, ra, rb, scratch,
+                arg_r, mov_r, bad_r, ra, rb, scratch, ADX, ADY, tarr, arrival, tk_r, new_r,
+                kacc,
             )  # fmt: skip
 
 
@@ -580,41 +735,55 @@ def _mass_update(
 def _mass_row(
     V, st, la, lb, j, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
     final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, ra, rb,
-    scratch,
+    scratch, ADX, ADY, tarr, arrival, tk_r, new_r, kacc,
 ):  # fmt: skip
     """Row ``j`` of :func:`mass_update`, active columns ``la <= i < lb``.
 
     ``scratch`` (3 rows of the raster's width) serves :func:`measure_row`.
     """
     rdx, rdy = 1.0 / dx, 1.0 / dy
+    changed = 0
+    crossing = 0.0  # the top speed of thick material across the faces of the row's cells
     if la < lb:
         one = np.uint64(1)
         for i in range(np.uint64(la), np.uint64(lb)):
             a = held[j, i]
             k_here = fac[j, i]
+            v0 = V[j, i]
             full = 0.0
             net = 0.0
             f = XM[j, i]
             full -= f * rdx
-            use, fk, k = _limited_flux(f, k_here, fac[j, i + one], a, held[j, i + one], 1.0)
+            use, fk, k = _limited_flux(f, k_here, fac[j, i + one], a, held[j, i + one],
+                                       ADX[j, i], 1.0)  # fmt: skip
             cut = use and k < 1.0
             net = net - fk * rdx if use else net
+            top = _crossing(use, fk, 1.0, v0, cth[j, i], V[j, i + one], cth[j, i + one],
+                            arrival)  # fmt: skip
             f = XM[j, i - one]
             full += f * rdx
-            use, fk, k = _limited_flux(f, k_here, fac[j, i - one], a, held[j, i - one], -1.0)
+            use, fk, k = _limited_flux(f, k_here, fac[j, i - one], a, held[j, i - one],
+                                       ADX[j, i - one], -1.0)  # fmt: skip
             cut = cut or (use and k < 1.0)
             net = net + fk * rdx if use else net
+            top = max(top, _crossing(use, fk, -1.0, v0, cth[j, i], V[j, i - one],
+                                     cth[j, i - one], arrival))  # fmt: skip
             f = YM[j, i]
             full -= f * rdy
-            use, fk, k = _limited_flux(f, k_here, fac[j + 1, i], a, held[j + 1, i], 1.0)
+            use, fk, k = _limited_flux(f, k_here, fac[j + 1, i], a, held[j + 1, i], ADY[j, i],
+                                       1.0)  # fmt: skip
             cut = cut or (use and k < 1.0)
             net = net - fk * rdy if use else net
+            top = max(top, _crossing(use, fk, 1.0, v0, cth[j, i], V[j + 1, i], cth[j + 1, i],
+                                     arrival))  # fmt: skip
             f = YM[j - 1, i]
             full += f * rdy
-            use, fk, k = _limited_flux(f, k_here, fac[j - 1, i], a, held[j - 1, i], -1.0)
+            use, fk, k = _limited_flux(f, k_here, fac[j - 1, i], a, held[j - 1, i],
+                                       ADY[j - 1, i], -1.0)  # fmt: skip
             cut = cut or (use and k < 1.0)
             net = net + fk * rdy if use else net
-            v0 = V[j, i]
+            top = max(top, _crossing(use, fk, -1.0, v0, cth[j, i], V[j - 1, i], cth[j - 1, i],
+                                     arrival))  # fmt: skip
             v = v0 + dt * net
             v = 0.0 if v < 0.0 else v
             px = PX1[j, i]
@@ -635,21 +804,33 @@ def _mass_row(
             V1[j, i] = v if core else V1[j, i]
             PX1[j, i] = px if core else PX1[j, i]
             PY1[j, i] = py if core else PY1[j, i]
-    outflow[j] = _leaving(st, la, lb, j, dt, dx, dy, XM, YM, held, fac)
+            changed += 1 if (core and v != Vb[j, i]) else 0
+            crossing = max(crossing, top) if core else crossing
+    outflow[j] = _leaving(st, la, lb, j, dt, dx, dy, XM, YM, held, fac, ADX, ADY)
     if final:
         ra[j], rb[j] = measure_row(
-            V1, PX1, PY1, st, c2, gx, gy, g, rdx, rdy, j, la, lb, scratch,
-            lam_r, ke_r, sp_r, arg_r, mov_r, bad_r,
+            V1, PX1, PY1, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch,
+            lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r, new_r,
         )  # fmt: skip
+        # for the rest test, material that moved with no momentum counts as motion
+        # (mass crossing faces whose step the cells at rest cannot hold, or a numerical
+        # diffusion between cells barely moving), and thick material crossing faces
+        # counts as moving at |flux| / V
+        mov_r[j] += changed
+        tk_r[j] = max(tk_r[j], crossing)
 
 
 @njit(cache=True, error_model="numpy")
-def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, j, la, lb, scratch,
-                lam_r, ke_r, sp_r, arg_r, mov_r, bad_r):  # fmt: skip
+def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch,
+                lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r,
+                new_r):  # fmt: skip
     """Measure the state of row ``j``'s columns ``la <= i < lb`` into the per-row arrays.
 
     CFL rate, kinetic energy, top speed and its column, moving cells and the first
-    non-finite column of the core cells (:func:`cell_measures`, :func:`add_cell`).
+    non-finite column of the core cells (:func:`cell_measures`, :func:`add_cell`);
+    for the rest test, the top speed of the cells at least ``arrival`` thick
+    (``tk_r``) and the number of cells that have reached that thickness without an
+    arrival time yet in ``tarr`` (``new_r``: the front advanced).
     ``scratch`` (3 rows of the raster's width) receives the per-cell measures of a
     vectorised pass; the sums are then taken in column order. Returns the occupied
     columns ``first, last`` (``V > 0``, any status; ``lb, la`` if none).
@@ -657,11 +838,13 @@ def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, j, la, lb, scratch,
     if la < lb:
         for i in range(np.uint64(la), np.uint64(lb)):
             scratch[0, i], scratch[1, i], scratch[2, i] = cell_measures(
-                V[j, i], PX[j, i], PY[j, i], c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy
+                V[j, i], PX[j, i], PY[j, i], c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy, kacc
             )
     row = empty_row()
     bad = -1
     first, last = lb, la
+    thick_top2 = 0.0
+    arrived = 0
     for i in range(la, lb):
         v = V[j, i]
         if st[j, i] != CORE:
@@ -679,14 +862,21 @@ def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, j, la, lb, scratch,
             continue
         first = min(first, i)
         last = i + 1
-        row = add_cell(row, i, px != 0.0 or py != 0.0, scratch[0, i], scratch[1, i],
-                       scratch[2, i])  # fmt: skip
+        moving = px != 0.0 or py != 0.0
+        row = add_cell(row, i, moving, scratch[0, i], scratch[1, i], scratch[2, i])
+        if v * cth[j, i] >= arrival:
+            if moving:
+                thick_top2 = max(thick_top2, scratch[1, i])
+            if math.isnan(tarr[j, i]):
+                arrived += 1
     store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)
+    tk_r[j] = math.sqrt(thick_top2)
+    new_r[j] = arrived
     return first, last
 
 
 @njit(cache=True, error_model="numpy")
-def _leaving(st, la, lb, j, dt, dx, dy, XM, YM, held, fac):
+def _leaving(st, la, lb, j, dt, dx, dy, XM, YM, held, fac, ADX, ADY):
     """Volume (m³) the active cells ``la <= i < lb`` of row ``j`` send to open boundaries."""
     leaving = 0.0
     for i in range(la, lb):
@@ -697,18 +887,20 @@ def _leaving(st, la, lb, j, dt, dx, dy, XM, YM, held, fac):
         if not (east or west or north or south):
             continue
         a, k_here = held[j, i], fac[j, i]
-        use, fk, _ = _limited_flux(XM[j, i], k_here, fac[j, i + 1], a, held[j, i + 1], 1.0)
+        use, fk, _ = _limited_flux(XM[j, i], k_here, fac[j, i + 1], a, held[j, i + 1],
+                                   ADX[j, i], 1.0)  # fmt: skip
         if use and east:
             leaving += fk * dt * dy
         use, fk, _ = _limited_flux(XM[j, i - 1], k_here, fac[j, i - 1], a, held[j, i - 1],
-                                   -1.0)  # fmt: skip
+                                   ADX[j, i - 1], -1.0)  # fmt: skip
         if use and west:
             leaving -= fk * dt * dy
-        use, fk, _ = _limited_flux(YM[j, i], k_here, fac[j + 1, i], a, held[j + 1, i], 1.0)
+        use, fk, _ = _limited_flux(YM[j, i], k_here, fac[j + 1, i], a, held[j + 1, i],
+                                   ADY[j, i], 1.0)  # fmt: skip
         if use and north:
             leaving += fk * dt * dx
         use, fk, _ = _limited_flux(YM[j - 1, i], k_here, fac[j - 1, i], a, held[j - 1, i],
-                                   -1.0)  # fmt: skip
+                                   ADY[j - 1, i], -1.0)  # fmt: skip
         if use and south:
             leaving -= fk * dt * dx
     return leaving
@@ -734,17 +926,24 @@ def store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r):
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
-def cell_measures(v, px, py, c2, gx, gy, g, rdx, rdy):
+def cell_measures(v, px, py, c2, gx, gy, g, rdx, rdy, kacc):
     """CFL rate, squared speed along the bed and kinetic energy of a cell with ``v > 0``.
 
-    The CFL rate is ``(|u| + a)/dx + (|v| + a)/dy`` with ``a = sqrt(g c2 W)``,
-    ``W = c2 v``; ``rdx, rdy`` are the reciprocal spacings. Branch-free (meaningless
-    for ``v <= 0``, which :func:`add_cell` skips).
+    The wave rate is ``r = (|u| + a)/dx + (|v| + a)/dy`` with ``a = sqrt(g c2 W)``,
+    ``W = c2 v``; ``rdx, rdy`` are the reciprocal spacings. A layer on a slope gains
+    speed during the step, at up to ``A = g cos²θ |∇z|`` (map components: g sinθ cosθ),
+    so the CFL rate ``λ`` is the one whose step ``dt = C/λ`` keeps
+    ``(r + A dt / min(dx, dy)) dt <= C``: ``λ = (r + sqrt(r² + kacc A / g)) / 2`` with
+    ``kacc = 4 g C / min(dx, dy)`` (0: the wave rate alone). Without it a thin layer
+    released on a 75° slope, whose waves are slow, takes a first step of seconds in
+    which it crosses cells. Branch-free (meaningless for ``v <= 0``, which
+    :func:`add_cell` skips).
     """
     ux = px / v
     uy = py / v
     a = math.sqrt(g * c2 * c2 * v)
-    lam = (abs(ux) + a) * rdx + (abs(uy) + a) * rdy
+    rate = (abs(ux) + a) * rdx + (abs(uy) + a) * rdy
+    lam = 0.5 * (rate + math.sqrt(rate * rate + kacc * c2 * math.sqrt(gx * gx + gy * gy)))
     uz = gx * ux + gy * uy
     w2 = ux * ux + uy * uy + uz * uz
     return lam, w2, 0.5 * v * w2

@@ -165,10 +165,11 @@ class DepthAveragedFlow(Component):
         entrainment_coefficient: float = 0.0,
         fixed_dt: float | None = None,
         rest_speed: float = 1e-3,
-        stop_energy_fraction: float = 0.01,
+        stop_energy_fraction: float = 0.0,
         limiter_theta: float = 1.5,
         max_dt: float = math.inf,
         threads: int | None = None,
+        curvature: bool = True,
     ) -> None:
         if not isinstance(grid, RasterModelGrid):
             raise TypeError(f"DepthAveragedFlow needs a landlab RasterModelGrid, got {type(grid)}")
@@ -227,6 +228,7 @@ class DepthAveragedFlow(Component):
         self.limiter_theta = float(limiter_theta)
         self.max_dt = float(max_dt)
         self.threads = threads
+        self.curvature = bool(curvature)
         self._kind, params = rheology.numba_form()
         # padded to a fixed length: the kernels hold it as a tuple of scalars
         if params.size > PARAMETER_SLOTS:
@@ -250,7 +252,13 @@ class DepthAveragedFlow(Component):
         self._state = tuple(np.zeros(shape) for _ in range(3))
         self._stage1 = tuple(np.zeros(shape) for _ in range(3))
         self._stage2 = tuple(np.zeros(shape) for _ in range(3))
-        self._faces = (np.zeros((NY, NX - 1)), np.zeros((NY - 1, NX)))  # mass fluxes
+        # mass fluxes and held-face flags of the X and Y faces
+        self._faces = (
+            np.zeros((NY, NX - 1)),
+            np.zeros((NY - 1, NX)),
+            np.ones((NY, NX - 1), dtype=np.uint8),
+            np.ones((NY - 1, NX), dtype=np.uint8),
+        )
         held = np.ones(shape, dtype=np.uint8)
         # held flags, outflow factors, row outflow, Heun increments, cell velocities and
         # hydrostatic weights (x, y)
@@ -264,6 +272,8 @@ class DepthAveragedFlow(Component):
             np.full(NY, -1, dtype=np.int64),
             np.zeros(NY, dtype=np.int64),
             np.full(NY, -1, dtype=np.int64),
+            np.zeros(NY),
+            np.zeros(NY, dtype=np.int64),
         )
         bounds = np.array([0, NY, PAD, NY - PAD, PAD, NX - PAD, 0, 0, NY, 0, NX], dtype=np.int64)
         self._active = (
@@ -377,6 +387,7 @@ class DepthAveragedFlow(Component):
         drv.measure(
             self._state,
             self._geometry.c2,
+            self._geometry.cth,
             self._geometry.gx,
             self._geometry.gy,
             lay.status,
@@ -385,6 +396,9 @@ class DepthAveragedFlow(Component):
             GRAVITY,
             grid.dx,
             grid.dy,
+            0.0 if self.fixed_dt else 4.0 * GRAVITY * self.cfl / min(grid.dx, grid.dy),
+            self._peaks[3],
+            self.arrival_threshold,
             rows,
         )
         self._acc[drv.ACC_LAMBDA] = rows[0].max()
@@ -689,12 +703,13 @@ class DepthAveragedFlow(Component):
                 float(self.order),
                 self.stop_energy_fraction,
                 0.0,  # threads, set below
+                1.0 if self.curvature else 0.0,
             ]
         )
         previous = numba.get_num_threads()
         if self.threads is not None:
             numba.set_num_threads(min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
-        settings[-1] = numba.get_num_threads()
+        settings[18] = numba.get_num_threads()
         try:
             while True:
                 t, steps, status = drv.advance(

@@ -205,7 +205,9 @@ def _attributes(prepared: PreparedRun) -> dict[str, Any]:
         "run_wet_threshold": run.wet_threshold,
         "run_arrival_threshold": run.arrival_threshold,
         "run_entrainment_coefficient": run.entrainment_coefficient,
+        "run_rest_speed": run.rest_speed,
         "run_stop_energy_fraction": run.stop_energy_fraction,
+        "run_curvature": int(run.curvature),
         "run_boundaries": json.dumps(run.boundaries),
         "release_volume": prepared.release.volume,
         "release_inflow_volume": prepared.release.inflow_volume,
@@ -302,7 +304,9 @@ def run_prepared(
         wet_threshold=run.wet_threshold,
         arrival_threshold=run.arrival_threshold,
         entrainment_coefficient=run.entrainment_coefficient,
+        rest_speed=run.rest_speed,
         stop_energy_fraction=run.stop_energy_fraction,
+        curvature=run.curvature,
         **({"threads": run.threads} if run.threads else {}),
     )
     for inflow in release.inflows:

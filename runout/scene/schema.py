@@ -161,7 +161,9 @@ class RunConfig:
     erodible_thickness: float | None = None
     erodible_thickness_file: Path | None = None
     stop_at_rest: bool = True
-    stop_energy_fraction: float = 0.01
+    rest_speed: float = 1e-3
+    stop_energy_fraction: float = 0.0
+    curvature: bool = True
     threads: int | None = None
     boundaries: dict[str, str] = field(default_factory=lambda: dict.fromkeys(SIDES, "open"))
 
@@ -707,9 +709,11 @@ def _run(t: Table, terrain: TerrainConfig) -> RunConfig:
             "entrainment_coefficient",
         )
     stop = t.boolean("stop_at_rest", True)
+    rest_speed = t.number("rest_speed", 1e-3, minimum=0.0, unit="m/s")
+    curvature = t.boolean("curvature", True)
     stop_fraction = t.number(
         "stop_energy_fraction",
-        0.01,
+        0.0,
         minimum=0.0,
         maximum=1.0,
         exclusive_maximum=True,
@@ -729,7 +733,9 @@ def _run(t: Table, terrain: TerrainConfig) -> RunConfig:
         erodible_thickness=erodible,
         erodible_thickness_file=erodible_file,
         stop_at_rest=stop,
+        rest_speed=rest_speed,  # type: ignore[arg-type]
         stop_energy_fraction=stop_fraction,  # type: ignore[arg-type]
+        curvature=curvature,
         threads=threads,
         boundaries=boundaries,
     )

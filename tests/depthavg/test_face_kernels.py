@@ -50,12 +50,17 @@ def test_interior_face_equals_face_values_between_core_cells():
         assert a == b, (C0, C1, S0, S1, zf, zs)
 
 
-def _textbook_hll(WL, uL, vL, WR, uR, vR, c2, g):
-    """HLL with Toro's two-rarefaction speeds and exact dry-front speeds, case by case."""
+def _textbook_hll(WL, uL, vL, WR, uR, vR, c2L, c2R, g):
+    """HLL with Toro's two-rarefaction speeds and exact dry-front speeds, case by case.
+
+    Each side converts its pressure depth to volume with its own ``cos²θ`` (its own
+    advected volume and wave speed); the star state's volume jump uses the face's larger
+    ``cos²θ``, so that equal pressure depths carry no numerical diffusion of mass.
+    """
     if WL <= 0.0 and WR <= 0.0:
         return 0.0, 0.0, 0.0
-    aL = math.sqrt(g * c2 * WL) if WL > 0.0 else 0.0
-    aR = math.sqrt(g * c2 * WR) if WR > 0.0 else 0.0
+    aL = math.sqrt(g * c2L * WL) if WL > 0.0 else 0.0
+    aR = math.sqrt(g * c2R * WR) if WR > 0.0 else 0.0
     if WL <= 0.0:
         sL, sR = uR - 2.0 * aR, uR + aR
     elif WR <= 0.0:
@@ -65,18 +70,16 @@ def _textbook_hll(WL, uL, vL, WR, uR, vR, c2, g):
         u_star = 0.5 * (uL + uR) + aL - aR
         sL = min(uL - aL, u_star - a_star)
         sR = max(uR + aR, u_star + a_star)
-    VL, VR = WL / c2, WR / c2
+    VL, VR = WL / c2L, WR / c2R
     fL = (VL * uL, VL * uL * uL + 0.5 * g * WL * WL)
     fR = (VR * uR, VR * uR * uR + 0.5 * g * WR * WR)
-    qL, qR = (VL, VL * uL), (VR, VR * uR)
+    jump = ((WR - WL) / max(c2L, c2R), VR * uR - VL * uL)
     if sL >= 0.0:
         flux = fL
     elif sR <= 0.0:
         flux = fR
     else:
-        flux = tuple(
-            (sR * fL[k] - sL * fR[k] + sL * sR * (qR[k] - qL[k])) / (sR - sL) for k in range(2)
-        )
+        flux = tuple((sR * fL[k] - sL * fR[k] + sL * sR * jump[k]) / (sR - sL) for k in range(2))
     return flux[0], flux[1], flux[0] * (vL if flux[0] > 0.0 else vR)
 
 
@@ -94,9 +97,9 @@ def test_hll_flux_matches_the_case_by_case_formulas(case):
             WL = WR = uL = uR = vL = vR = 0.0
         elif case == "supersonic":
             uL = uR = 3.0 * math.sqrt(G * max(WL, WR)) * (1 if rng.uniform() < 0.5 else -1)
-        c2 = rng.uniform(0.3, 1.0)
-        got = hll_flux(WL, uL, vL, WR, uR, vR, c2, G)
-        want = _textbook_hll(WL, uL, vL, WR, uR, vR, c2, G)
+        c2L, c2R = rng.uniform(0.3, 1.0, 2)
+        got = hll_flux(WL, uL, vL, WR, uR, vR, c2L, c2R, G)
+        want = _textbook_hll(WL, uL, vL, WR, uR, vR, c2L, c2R, G)
         np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-15)
 
 
@@ -105,7 +108,7 @@ def test_hll_flux_of_equal_states_is_the_physical_flux():
     for _ in range(200):
         W, c2 = rng.uniform(0.01, 2.0), rng.uniform(0.3, 1.0)
         u, v = rng.normal(0.0, 3.0, 2)
-        m, p, t = hll_flux(W, u, v, W, u, v, c2, G)
+        m, p, t = hll_flux(W, u, v, W, u, v, c2, c2, G)
         V = W / c2
         np.testing.assert_allclose([m, p, t], [V * u, V * u * u + 0.5 * G * W * W, V * u * v],
                                    rtol=1e-12, atol=1e-14)  # fmt: skip
@@ -152,10 +155,11 @@ def test_row_of_faces_equals_face_by_face_with_walls_and_open_ghosts(dj, di):
     zf = rng.normal(0.0, 0.3, (2, NY, NX))
     S0, S1 = rng.normal(0.0, 0.05, (2, 4, NX))
     F = np.zeros((NY, NX))
+    AD = np.zeros((NY, NX), dtype=np.uint8)
     out = np.zeros((4, NX))
     j, a, b = 1, 1, NX - 1
     _row_faces(V, z, c2, cth, st, UN, UT, B, zf, F, j, a, b, dj, di, G, THR, S0, S1,
-               out[0], out[1], out[2], out[3], True)  # fmt: skip
+               out[0], out[1], out[2], out[3], True, AD, 1.0, (0.0, 0.5))  # fmt: skip
 
     def cell(jj, ii):
         return (V[jj, ii], z[jj, ii], c2[jj, ii], cth[jj, ii], st[jj, ii], UN[jj, ii],

@@ -86,7 +86,8 @@ def test_base_scene_defaults(tmp_path):
         0.01,
     )
     assert run.snapshot_interval == pytest.approx(6.0)  # end_time / 50
-    assert run.stop_energy_fraction == 0.01
+    # a run ends at rest by default (issue 12): no energy-fraction cut-off
+    assert (run.stop_energy_fraction, run.rest_speed, run.curvature) == (0.0, 1e-3, True)
     assert run.boundaries == dict.fromkeys(("north", "south", "east", "west"), "open")
     assert scene.output.fields == ("flow__thickness", "flow__speed")
     assert scene.output.path is None

@@ -1,0 +1,265 @@
+"""Real terrain: runout against AvaFrame com1DFA on the four alpine DEMs.
+
+Runs the scenes of ``../shared/data/real-terrain`` (avaKot, avaWog, avaHit, avaGar: real
+5 m DEMs with their release polygons, 1 m slope-normal release) with Coulomb μ = 0.45
+and Voellmy μ = 0.155, ξ = 4000 m/s² (density 2000 kg/m³), under both stop criteria
+(``rest``: the default, everything thicker than the arrival threshold at rest;
+``energy``: kinetic energy below 1 % of its peak, AvaFrame's default), optionally at
+coarser grids, and prints one table with AvaFrame's numbers next to ours. The metrics
+are those of ``benchmarks/avaframe_peer.py`` (the same definitions on both sides):
+
+* runout length L: horizontal distance from the highest DEM cell whose centre lies in
+  the release polygons to the farthest cell centre whose peak thickness exceeds the
+  threshold (0.1 m, AvaFrame's; 0.01 m, our summary's arrival threshold);
+* travel angle atan(H / L), H the drop between those two cells;
+* peak speed and pressure: maxima over the map; affected area: cells above the
+  threshold × cell area (planar);
+* spikes: among cells whose eight neighbours were all reached, the largest ratio of a
+  cell's peak speed to the largest of its neighbours' (the real-terrain issue asks for
+  none above 1.5).
+
+``--avaframe-python /path/to/avaframe-venv/bin/python`` runs AvaFrame in the same
+benchmark run (through ``benchmarks/avaframe_peer.py``, in AvaFrame's own virtual
+environment), so that both wall times come from one sitting; ``--avaframe-json`` reuses
+the results of an earlier peer run instead. Example::
+
+    python benchmarks/real_terrain.py --data ../shared/data/real-terrain \\
+        --avaframe-python /work/ava/bin/python --out benchmarks/results/real_terrain.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from matplotlib.path import Path as PolygonPath
+
+import runout
+
+MODELS = {
+    "coulomb": {"model": "Coulomb", "friction_angle": math.degrees(math.atan(0.45))},
+    "voellmy": {
+        "model": "Voellmy",
+        "friction_coefficient": 0.155,
+        "turbulence_coefficient": 4000.0,
+    },
+}
+CRITERIA = {"rest": 0.0, "energy": 0.01}
+THRESHOLDS = (0.1, 0.01)
+
+
+def scene_for(data: Path, site: str, model: str, criterion: str, coarsen: int) -> dict:
+    """The scene (as tables) of one site, model, stop criterion and grid."""
+    release = json.loads((data / site / "release.json").read_text())
+    return {
+        "scene": {"name": f"{site}_{model}_{criterion}_c{coarsen}"},
+        "terrain": {"path": str(data / site / "dem.asc"), "coarsen": coarsen},
+        "release": {"polygons": release["polygons"], "thickness": 1.0},
+        "rheology": {**MODELS[model], "density": 2000.0},
+        "run": {
+            "end_time": 400.0,
+            "output_interval": 20.0,
+            "stop_energy_fraction": CRITERIA[criterion],
+            "threads": 2,
+        },
+    }
+
+
+def release_top(ds, polygons) -> tuple[float, float, float]:
+    """Position and elevation of the highest cell whose centre lies in the polygons."""
+    X, Y = np.meshgrid(ds["x"].values, ds["y"].values)
+    z = ds["topographic__elevation"].values
+    inside = np.zeros(z.shape, dtype=bool)
+    points = np.column_stack([X.ravel(), Y.ravel()])
+    for polygon in polygons:
+        inside |= PolygonPath(np.asarray(polygon)).contains_points(points).reshape(z.shape)
+    inside &= np.isfinite(z)
+    k = np.unravel_index(np.argmax(np.where(inside, z, -np.inf)), z.shape)
+    return float(X[k]), float(Y[k]), float(z[k])
+
+
+def speed_spike(speed: np.ndarray, reached: np.ndarray) -> float:
+    """Largest ratio of a cell's peak speed to its eight neighbours' largest, over the
+    cells whose eight neighbours were all reached (1 or less: no spike)."""
+    s = np.where(reached, speed, np.nan)
+    pad = np.pad(s, 1, constant_values=np.nan)
+    shifts = [
+        pad[1 + dj : pad.shape[0] - 1 + dj, 1 + di : pad.shape[1] - 1 + di]
+        for dj in (-1, 0, 1)
+        for di in (-1, 0, 1)
+        if (dj, di) != (0, 0)
+    ]
+    neighbours = np.stack(shifts)
+    full = reached & np.all(np.isfinite(neighbours), axis=0)
+    if not full.any():
+        return math.nan
+    top = np.max(neighbours, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(full & (top > 0), s / top, np.nan)
+    return float(np.nanmax(ratio))
+
+
+def metrics(ds, polygons) -> dict:
+    """The benchmark's numbers of one result Dataset."""
+    xt, yt, zt = release_top(ds, polygons)
+    X, Y = np.meshgrid(ds["x"].values, ds["y"].values)
+    z = ds["topographic__elevation"].values
+    h = np.nan_to_num(ds["flow__thickness_max"].values)
+    speed = np.nan_to_num(ds["flow__speed_max"].values)
+    cell = float(
+        abs(ds["x"].values[1] - ds["x"].values[0]) * abs(ds["y"].values[1] - ds["y"].values[0])
+    )
+    dist = np.hypot(X - xt, Y - yt)
+    out = {
+        "peak_speed": float(speed.max()),
+        "peak_pressure_kPa": float(np.nanmax(ds["flow__pressure_max"].values)) / 1e3,
+        "peak_thickness": float(h.max()),
+        "spike": speed_spike(speed, h >= ds.attrs.get("run_arrival_threshold", 0.01)),
+        "simulated_time": float(ds.attrs.get("summary_simulated_time", math.nan)),
+        "wall_time": float(ds.attrs.get("wall_time", math.nan)),
+        "status": ds.attrs.get("status"),
+    }
+    for th in THRESHOLDS:
+        mask = (h > th) & np.isfinite(z)
+        key = f"{th:g}"
+        if not mask.any():
+            continue
+        k = np.unravel_index(np.argmax(np.where(mask, dist, -1.0)), dist.shape)
+        L = float(dist[k])
+        H = zt - float(z[k])
+        out[f"runout_{key}"] = L
+        out[f"travel_angle_{key}"] = math.degrees(math.atan2(H, L))
+        out[f"area_{key}"] = float(mask.sum() * cell)
+    return out
+
+
+def run_ours(data: Path, site: str, model: str, criterion: str, coarsen: int, work: Path) -> dict:
+    polygons = json.loads((data / site / "release.json").read_text())["polygons"]
+    scene = scene_for(data, site, model, criterion, coarsen)
+    out = work / f"{scene['scene']['name']}.nc"
+    started = time.perf_counter()
+    ds = runout.run(scene, output=out, progress=False)
+    wall = time.perf_counter() - started
+    record = {"site": site, "model": model, "criterion": criterion, "coarsen": coarsen}
+    record.update(metrics(ds, polygons))
+    record["wall_time_call"] = wall
+    ds.close()
+    return record
+
+
+def run_avaframe(python: str, data: Path, sites, models, work: Path) -> list[dict]:
+    """AvaFrame com1DFA through ``avaframe_peer.py`` in its own environment."""
+    out = work / "avaframe_results.json"
+    peer = Path(__file__).with_name("avaframe_peer.py")
+    subprocess.run(
+        [python, str(peer), "--data", str(data), "--sites", ",".join(sites),
+         "--models", ",".join(models), "--work", str(work / "avaframe"), "--out", str(out)],
+        check=True,
+    )  # fmt: skip
+    return json.loads(out.read_text())["records"]
+
+
+def peer_numbers(record: dict) -> dict:
+    """AvaFrame's record (``avaframe_peer.py``) in our metric names."""
+    return {
+        "peak_speed": record["max_pfv_ms"],
+        "peak_pressure_kPa": record["max_ppr_kPa"],
+        "runout_0.1": record["runout_length_m"],
+        "travel_angle_0.1": record["travel_angle_deg"],
+        "area_0.1": record["area_gt_0.1_m2"],
+        "runout_0.01": record.get("runout_length_0.01_m"),
+        "area_0.01": record.get("area_gt_0.01_m2"),
+        "simulated_time": record.get("end_time_s"),
+        "wall_time": record.get("wall_time_total_s"),
+    }
+
+
+def table(ours: list[dict], peers: dict) -> str:
+    head = (
+        "| site | model | stop | coarsen | L 0.1 m | Δ AvaFrame | angle | peak speed | Δ | "
+        "area 0.1 m (ha) | ratio | spike | sim. time | wall | AvaFrame wall |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    rows = []
+    for r in ours:
+        p = peers.get((r["site"], r["model"]))
+
+        def rel(key, r=r, p=p):
+            if not p or key not in p or key not in r:
+                return ""
+            return f"{100 * (r[key] / p[key] - 1):+.1f} %"
+
+        area = r.get("area_0.1", math.nan) / 1e4
+        ratio = f"{r['area_0.1'] / p['area_0.1']:.2f}" if p and "area_0.1" in p else ""
+        rows.append(
+            f"| {r['site']} | {r['model']} | {r['criterion']} | {r['coarsen']} | "
+            f"{r.get('runout_0.1', math.nan):.0f} m | {rel('runout_0.1')} | "
+            f"{r.get('travel_angle_0.1', math.nan):.1f}° | {r['peak_speed']:.1f} m/s | "
+            f"{rel('peak_speed')} | {area:.1f} | {ratio} | {r['spike']:.2f} | "
+            f"{r['simulated_time']:.0f} s | {r['wall_time_call']:.1f} s | "
+            f"{(p or {}).get('wall_time', math.nan):.0f} s |"
+        )
+    return head + "\n".join(rows) + "\n"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=Path("../shared/data/real-terrain"))
+    parser.add_argument("--sites", default="avaKot,avaWog,avaHit,avaGar")
+    parser.add_argument("--models", default="coulomb,voellmy")
+    parser.add_argument("--criteria", default="rest,energy")
+    parser.add_argument("--coarsen", default="1", help="comma-separated factors, e.g. 1,2,4")
+    parser.add_argument("--avaframe-python", help="python of an environment with avaframe")
+    parser.add_argument("--avaframe-json", type=Path, help="results of an earlier peer run")
+    parser.add_argument("--work", type=Path, help="directory for the result files")
+    parser.add_argument("--out", type=Path, default=Path("real_terrain.json"))
+    args = parser.parse_args(argv)
+    if not args.data.is_dir():
+        print(f"no real-terrain data at {args.data}", file=sys.stderr)
+        return 2
+    sites = args.sites.split(",")
+    models = args.models.split(",")
+    work = args.work or Path(tempfile.mkdtemp(prefix="runout-real-terrain-"))
+    work.mkdir(parents=True, exist_ok=True)
+    peers = {}
+    if args.avaframe_python:
+        records = run_avaframe(args.avaframe_python, args.data, sites, models, work)
+    elif args.avaframe_json:
+        records = json.loads(args.avaframe_json.read_text())["records"]
+    else:
+        records = []
+    for rec in records:
+        peers[(rec["site"], rec["model"])] = peer_numbers(rec)
+    ours = []
+    for site in sites:
+        for model in models:
+            for criterion in args.criteria.split(","):
+                for coarsen in (int(c) for c in args.coarsen.split(",")):
+                    rec = run_ours(args.data, site, model, criterion, coarsen, work)
+                    ours.append(rec)
+                    print(json.dumps(rec), flush=True)
+    text = table(ours, peers)
+    print(text)
+    args.out.write_text(
+        json.dumps(
+            {
+                "runout_version": runout.__version__,
+                "ours": ours,
+                "avaframe": {f"{s}/{m}": v for (s, m), v in peers.items()},
+                "table": text,
+            },
+            indent=1,
+        )
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
