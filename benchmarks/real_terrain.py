@@ -85,9 +85,10 @@ def release_top(ds, polygons) -> tuple[float, float, float]:
     return float(X[k]), float(Y[k]), float(z[k])
 
 
-def speed_spike(speed: np.ndarray, reached: np.ndarray) -> float:
+def speed_spike(speed: np.ndarray, reached: np.ndarray, floor: float = 0.0) -> float:
     """Largest ratio of a cell's peak speed to its eight neighbours' largest, over the
-    cells whose eight neighbours were all reached (1 or less: no spike)."""
+    cells whose eight neighbours were all reached and whose peak speed is at least
+    ``floor`` (1 or less: no spike)."""
     s = np.where(reached, speed, np.nan)
     pad = np.pad(s, 1, constant_values=np.nan)
     shifts = [
@@ -97,7 +98,7 @@ def speed_spike(speed: np.ndarray, reached: np.ndarray) -> float:
         if (dj, di) != (0, 0)
     ]
     neighbours = np.stack(shifts)
-    full = reached & np.all(np.isfinite(neighbours), axis=0)
+    full = reached & np.all(np.isfinite(neighbours), axis=0) & (speed >= floor)
     if not full.any():
         return math.nan
     top = np.max(neighbours, axis=0)
@@ -122,6 +123,7 @@ def metrics(ds, polygons) -> dict:
         "peak_pressure_kPa": float(np.nanmax(ds["flow__pressure_max"].values)) / 1e3,
         "peak_thickness": float(h.max()),
         "spike": speed_spike(speed, h >= ds.attrs.get("run_arrival_threshold", 0.01)),
+        "spike_1ms": speed_spike(speed, h >= ds.attrs.get("run_arrival_threshold", 0.01), 1.0),
         "simulated_time": float(ds.attrs.get("summary_simulated_time", math.nan)),
         "wall_time": float(ds.attrs.get("wall_time", math.nan)),
         "status": ds.attrs.get("status"),
@@ -184,7 +186,7 @@ def peer_numbers(record: dict) -> dict:
 def table(ours: list[dict], peers: dict) -> str:
     head = (
         "| site | model | stop | coarsen | L 0.1 m | Δ AvaFrame | angle | peak speed | Δ | "
-        "area 0.1 m (ha) | ratio | spike | sim. time | wall | AvaFrame wall |\n"
+        "area 0.1 m (ha) | ratio | spike (≥ 1 m/s) | sim. time | wall | AvaFrame wall |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     )
     rows = []
@@ -202,7 +204,8 @@ def table(ours: list[dict], peers: dict) -> str:
             f"| {r['site']} | {r['model']} | {r['criterion']} | {r['coarsen']} | "
             f"{r.get('runout_0.1', math.nan):.0f} m | {rel('runout_0.1')} | "
             f"{r.get('travel_angle_0.1', math.nan):.1f}° | {r['peak_speed']:.1f} m/s | "
-            f"{rel('peak_speed')} | {area:.1f} | {ratio} | {r['spike']:.2f} | "
+            f"{rel('peak_speed')} | {area:.1f} | {ratio} | {r['spike']:.2f} "
+            f"({r['spike_1ms']:.2f}) | "
             f"{r['simulated_time']:.0f} s | {r['wall_time_call']:.1f} s | "
             f"{(p or {}).get('wall_time', math.nan):.0f} s |"
         )

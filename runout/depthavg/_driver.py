@@ -189,6 +189,23 @@ def bed_curvature(gx, gy, st, dx, dy, hxx, hxy, hyy, j0, j1):
             hxy[j, i] = 0.5 * (xy + yx)
 
 
+@njit(cache=True)
+def bend_flags(gx, gy, bent, j0, j1):
+    """1 where a cell's bed gradient differs from one of its four neighbours' (0 on a
+    plane), rows ``j0 <= j < j1``: the re-projection of the inflow only runs there."""
+    NY, NX = gx.shape
+    for j in range(max(j0, 1), min(j1, NY - 1)):
+        for i in range(1, NX - 1):
+            a, b = gx[j, i], gy[j, i]
+            same = (
+                gx[j, i - 1] == a and gy[j, i - 1] == b
+                and gx[j, i + 1] == a and gy[j, i + 1] == b
+                and gx[j - 1, i] == a and gy[j - 1, i] == b
+                and gx[j + 1, i] == a and gy[j + 1, i] == b
+            )  # fmt: skip
+            bent[j, i] = 0 if same else 1
+
+
 # -- ghosts ----------------------------------------------------------------------------
 @njit(cache=True)
 def fill_ghosts(V, PX, PY, ghosts, j0, j1):
@@ -259,7 +276,7 @@ def measure(state, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, 
     and for the rest test the top speed of thick cells and the cells newly reached
     (:func:`~runout.depthavg._stage.measure_row`)."""
     V, PX, PY = state
-    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r = rows
+    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, _ = rows
     if parallel:
         _measure(V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival,
                  lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r)  # fmt: skip
@@ -276,10 +293,10 @@ def _measure_kernel(
     NY, NX = V.shape
     rdx, rdy = 1.0 / dx, 1.0 / dy
     for j in prange(NY):
-        scratch = np.empty((3, NX if lo[j] < hi[j] else 0))
+        scratch = np.empty((4, NX if lo[j] < hi[j] else 0))
         measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, lo[j], hi[j], scratch,
                     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r,
-                    new_r)  # fmt: skip
+                    new_r, False)  # fmt: skip
 
 
 _measure, _measure_serial = parallel_and_serial(_measure_kernel)
@@ -505,6 +522,7 @@ def _stage(
     arrival,
     curvature,
     kacc,
+    watch,
 ):
     """One stage ``dst = src + dt L(src)`` with friction; returns the volume to open boundaries.
 
@@ -515,7 +533,7 @@ def _stage(
     """
     V, PX, PY = src
     V1, PX1, PY1 = dst
-    z, c2, cth, gx, gy, zfx, zfy, st, hxx, hxy, hyy = geom
+    z, c2, cth, gx, gy, zfx, zfy, st, hxx, hxy, hyy, bent = geom
     XM, YM, ADX, ADY = faces
     held, fac, outflow, DPX, DPY, UX, UY, BX, BY = work
     lo, hi, ra, rb, bounds = active
@@ -543,14 +561,14 @@ def _stage(
             V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
             lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
             XM, YM, PX1, PY1, held, heun_final, base[0], base[1], base[2], DPX, DPY,
-            hxx, hxy, hyy, curvature, ADX, ADY,
+            hxx, hxy, hyy, curvature, ADX, ADY, bent,
         )  # fmt: skip
     else:
         sweep_serial(
             V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
             lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
             XM, YM, PX1, PY1, held, heun_final, base[0], base[1], base[2], DPX, DPY,
-            hxx, hxy, hyy, curvature, ADX, ADY,
+            hxx, hxy, hyy, curvature, ADX, ADY, bent,
         )  # fmt: skip
     fill_looped_flags(held, fac, ghosts)
     if parallel:
@@ -563,14 +581,14 @@ def _stage(
             V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
             final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
             rows[4], rows[5], ra, rb, chunks, buffers, ADX, ADY, peaks[3], arrival,
-            rows[6], rows[7], kacc,
+            rows[6], rows[7], kacc, rows[8], watch,
         )  # fmt: skip
     else:
         mass_update_serial(
             V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
             final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
             rows[4], rows[5], ra, rb, chunks, buffers, ADX, ADY, peaks[3], arrival,
-            rows[6], rows[7], kacc,
+            rows[6], rows[7], kacc, rows[8], watch,
         )  # fmt: skip
     return outflow[r0:r1].sum()
 
@@ -633,8 +651,8 @@ def advance(
     # Courant number is then the plain wave rate times dt
     kacc = 0.0 if fixed_dt > 0.0 else 4.0 * g * cfl / min(dx, dy)
     lo, hi, ra, rb, bounds = active
-    z, c2, cth, gx, gy, zfx, zfy, st, hxx, hxy, hyy = geom
-    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r = rows
+    z, c2, cth, gx, gy, zfx, zfy, st, hxx, hxy, hyy, bent = geom
+    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, cr_r = rows
     cell_area = dx * dy
     steps = 0
     status = -1
@@ -652,17 +670,21 @@ def advance(
         par = threads > 1 and bounds[6] >= PARALLEL_MIN_CELLS
         parts = threads if par else 1
         r0, r1 = bounds[0], bounds[1]  # the rows the stages update and measure
+        # the rest test's finer measures (material crossing faces, new arrivals) only
+        # once every thick cell moves slower than rest_speed (they cannot end a run
+        # before): no cost while the flow runs
+        watch = rest_speed >= 0.0 and acc[ACC_THICK_SPEED] < rest_speed
         out = _stage(
             state, stage1, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
             order, g, thr, theta, kind, params, False, order == 1, par, parts,
-            peaks, t, rho, arrival, curvature, kacc,
+            peaks, t, rho, arrival, curvature, kacc, watch,
         )  # fmt: skip
         new = stage1
         if order == 2:
             out2 = _stage(
                 stage1, stage2, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
                 order, g, thr, theta, kind, params, True, True, par, parts,
-                peaks, t, rho, arrival, curvature, kacc,
+                peaks, t, rho, arrival, curvature, kacc, watch,
             )  # fmt: skip
             out = 0.5 * (out + out2)
             new = stage2
@@ -699,6 +721,7 @@ def advance(
                 face_beds(z, st, zfx, zfy, j0, j1)
                 cell_geometry(z, st, dx, dy, c2, cth, gx, gy, j0, j1)
                 bed_curvature(gx, gy, st, dx, dy, hxx, hxy, hyy, j0, j1)
+                bend_flags(gx, gy, bent, j0, j1)
         t += dt
         steps += 1
         update_active(state[0], lo, hi, halo, ra, rb, bounds, inflow, par, False)
@@ -719,8 +742,10 @@ def advance(
         acc[ACC_THICK_SPEED] = thick_top
         if rest_speed >= 0.0 and t >= inflow_end:
             settled = (
-                acc[ACC_PEAK_SPEED] > 2.0 * rest_speed
+                watch
+                and acc[ACC_PEAK_SPEED] > 2.0 * rest_speed
                 and thick_top < rest_speed
+                and _row_max(cr_r, r0, r1) < rest_speed
                 and new_r[r0:r1].sum() == 0
             )
             if (

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from landlab import NodeStatus, RasterModelGrid
 
-from runout.depthavg._driver import bed_curvature, cell_geometry, face_beds
+from runout.depthavg._driver import bed_curvature, bend_flags, cell_geometry, face_beds
 from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN
 
 PAD = 2
@@ -120,7 +120,9 @@ class Geometry:
     ``zfx`` and ``zfy`` hold per X and Y face the continuous and the hydrostatic face
     bed (first axis: two planes, so that the face loops read them contiguously; see
     :func:`~runout.depthavg._driver.face_beds`). ``hxx, hxy, hyy`` are the second
-    derivatives of the bed (1/m; :func:`~runout.depthavg._driver.bed_curvature`).
+    derivatives of the bed (1/m; :func:`~runout.depthavg._driver.bed_curvature`),
+    ``bent`` flags the cells whose gradient differs from a neighbour's
+    (:func:`~runout.depthavg._driver.bend_flags`).
     """
 
     z: np.ndarray
@@ -133,11 +135,12 @@ class Geometry:
     hxx: np.ndarray
     hxy: np.ndarray
     hyy: np.ndarray
+    bent: np.ndarray
 
     def as_tuple(self, status: np.ndarray) -> tuple:
         return (
             self.z, self.c2, self.cth, self.gx, self.gy, self.zfx, self.zfy, status,
-            self.hxx, self.hxy, self.hyy,
+            self.hxx, self.hxy, self.hyy, self.bent,
         )  # fmt: skip
 
 
@@ -175,7 +178,12 @@ def build_geometry(layout: Layout, elevation: np.ndarray, dx: float, dy: float) 
     layout.fill_halo(hxx)
     layout.fill_halo(hxy)
     layout.fill_halo(hyy)
-    return Geometry(z=z, c2=c2, cth=cth, gx=gx, gy=gy, zfx=zfx, zfy=zfy, hxx=hxx, hxy=hxy, hyy=hyy)
+    bent = np.zeros((NY, NX), dtype=np.uint8)
+    bend_flags(gx, gy, bent, 0, NY)
+    return Geometry(
+        z=z, c2=c2, cth=cth, gx=gx, gy=gy, zfx=zfx, zfy=zfy, hxx=hxx, hxy=hxy, hyy=hyy,
+        bent=bent,
+    )  # fmt: skip
 
 
 def bed_surface_area(grid: RasterModelGrid) -> np.ndarray:

@@ -135,13 +135,10 @@ def hydrostatic_weight(Vc, zc, c2c, sc, speed2, Vm, zm, c2m, sm, Vp, zp, c2p, sp
     zm, _, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
     zp, _, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
     bed_rise = abs(zp - zm)
-    ratio = abs(etap - etam) / bed_rise
-    rise_p = abs(zp - zc)
-    rise_m = abs(zc - zm)
-    one_sided_p = abs(etap - eta) / rise_p
-    one_sided_m = abs(eta - etam) / rise_m
-    ratio = one_sided_p if (above_m and not above_p and rise_p > 0.0) else ratio
-    ratio = one_sided_m if (above_p and not above_m and rise_m > 0.0) else ratio
+    # (the dry side's surface is the cell's own, so only the bed rise changes)
+    den = abs(zp - zc) if (above_m and not above_p and zp != zc) else bed_rise
+    den = abs(zc - zm) if (above_p and not above_m and zm != zc) else den
+    ratio = abs(etap - etam) / den
     beta = (PARALLEL_RATIO - ratio) / (PARALLEL_RATIO - LEVEL_RATIO)
     beta = min(1.0, max(0.0, beta))
     froude = math.sqrt(speed2 / (g * c2c * Wc))
@@ -159,26 +156,33 @@ def cell_slopes(C, M, P, thr, theta):
     ``C`` is the cell, ``M`` and ``P`` its neighbours behind and ahead along the axis,
     each the tuple (volume, bed, ``cos²θ``, ``cosθ``, status, velocity normal and
     tangential to the faces, hydrostatic weight). Returns the limited differences of the
-    pressure depth, the surface and the two velocities (these two zero for films). A
+    pressure depth (``cosθ`` times that of the bed-normal thickness), the surface and the
+    two velocities (these two zero for films). A
     cell's slopes along an axis serve both of its faces on that axis, so they are
     computed once per cell. Branch-free, so that the loops over a row vectorise: a
     closed neighbour mirrors the cell (its velocity normal to the faces reversed), and
     a dry neighbour above the cell's surface counts as level with it.
     """
     Vc, zc, c2c, cthc, sc, un, ut, _ = C
-    Vm, zm, c2m, _, sm, unm, utm, _ = M
-    Vp, zp, c2p, _, sp, unp, utp, _ = P
+    Vm, zm, c2m, cthm, sm, unm, utm, _ = M
+    Vp, zp, c2p, cthp, sp, unp, utp, _ = P
     Wc = c2c * Vc
     eta = zc + Wc
-    _, Wm, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
-    _, Wp, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
+    _, _, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
+    _, _, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
     closed_m = sm == CLOSED
     closed_p = sp == CLOSED
     unm = -un if closed_m else unm
     utm = ut if closed_m else utm
     unp = -un if closed_p else unp
     utp = ut if closed_p else utp
-    dW = minmod3(Wc - Wm, Wp - Wc, theta)
+    # the bed-parallel slope of the pressure depth from the bed-normal thickness, which a
+    # layer carries unchanged across a change of slope (W = h cosθ is not: its jump at a
+    # break would cut the outflow of the cell above it)
+    hc = cthc * Vc
+    hm = hc if closed_m else cthm * Vm
+    hp = hc if closed_p else cthp * Vp
+    dW = cthc * minmod3(hc - hm, hp - hc, theta)
     de = minmod3(eta - etam, etap - eta, theta)
     dun = minmod3(un - unm, unp - un, theta)
     dut = minmod3(ut - utm, utp - ut, theta)

@@ -65,12 +65,14 @@ def hll_flux(WL, uL, vL, WR, uR, vR, c2L, c2R, g):
     # next to a dry state the exact dry-front speed
     sL = (uR - 2.0 * aR) if dry_left else ((uL - aL) if dry_right else sL_wet)
     sR = (uR + aR) if dry_left else ((uL + 2.0 * aL) if dry_right else sR_wet)
-    mL = WL / c2L * uL
-    mR = WR / c2R * uR
+    rL = 1.0 / c2L
+    rR = 1.0 / c2R
+    mL = WL * rL * uL
+    mR = WR * rR * uR
     pL = mL * uL + 0.5 * g * WL * WL
     pR = mR * uR + 0.5 * g * WR * WR
     inv = 1.0 / (sR - sL)  # used only where sL < 0 < sR
-    mass_star = (sR * mL - sL * mR + sL * sR * ((WR - WL) / max(c2L, c2R))) * inv
+    mass_star = (sR * mL - sL * mR + sL * sR * ((WR - WL) * min(rL, rR))) * inv
     mom_star = (sR * pL - sL * pR + sL * sR * (mR - mL)) * inv
     mass = mL if sL >= 0.0 else (mR if sR <= 0.0 else mass_star)
     mom = pL if sL >= 0.0 else (pR if sR <= 0.0 else mom_star)

@@ -294,16 +294,19 @@ def _hold(Va, za, c2a, ctha, Vb, zb, c2b, cthb, g, spacing, static):
     the rheology (:func:`static_coefficients`). The drive is ``g W_f |Δη| / spacing``
     (``W = h cosθ``, ``η = z + W``, ``W_f`` the mean of the two cells); the resistance
     the mean over the two cells of ``τ_b(h, 0) / (ρ cosθ)``, over
-    ``L = sqrt(1 + (Δz/spacing)²)`` (the bed-parallel length per map length).
+    ``L = sqrt(1 + (Δz/spacing)²)`` (the bed-parallel length per map length). Returns
+    the drive, the resistance times ``L`` and ``L²``.
     """
     A, Bc = static
     Wa = c2a * Va
     Wb = c2b * Vb
-    drive = 0.5 * g * (Wa + Wb) * abs((zb + Wb) - (za + Wa)) / spacing
-    ra = A / ctha + Bc * g * Va * ctha
-    rb = A / cthb + Bc * g * Vb * cthb
-    slope = (zb - za) / spacing
-    return drive, 0.5 * (ra + rb) / math.sqrt(1.0 + slope * slope)
+    drive = 0.5 * g * (Wa + Wb) * abs((zb + Wb) - (za + Wa)) * (1.0 / spacing)
+    # (A = 0 for a purely frictional law: no division; a loop-invariant test)
+    ra = (A / ctha if A != 0.0 else 0.0) + Bc * g * Va * ctha
+    rb = (A / cthb if A != 0.0 else 0.0) + Bc * g * Vb * cthb
+    slope = (zb - za) * (1.0 / spacing)
+    # the resistance's L² (compared squared: no root in the face loop)
+    return drive, 0.5 * (ra + rb), 1.0 + slope * slope
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
@@ -315,8 +318,8 @@ def face_admissible(Va, za, c2a, ctha, Vb, zb, c2b, cthb, g, spacing, static):
     mass, so that a deposit is an equilibrium of the scheme face by face (statically
     admissible where it is at rest). Branch-free.
     """
-    drive, resistance = _hold(Va, za, c2a, ctha, Vb, zb, c2b, cthb, g, spacing, static)
-    return drive <= resistance
+    drive, resistance, L2 = _hold(Va, za, c2a, ctha, Vb, zb, c2b, cthb, g, spacing, static)
+    return drive * drive * L2 <= resistance * resistance
 
 
 @njit(cache=True, error_model="numpy")
@@ -374,6 +377,8 @@ def _row_faces(V, z, c2, cth, st, UN, UT, B, zf, F, j, a, b, dj, di, g, thr, S0,
     if store:
         for i in range(np.uint64(a), np.uint64(b)):
             F[j, i] = fm[i]
+    if store and (static[0] != 0.0 or static[1] != 0.0):  # (else every flag stays 1)
+        for i in range(np.uint64(a), np.uint64(b)):
             AD[j, i] = face_admissible(
                 V[j, i], z[j, i], c2[j, i], cth[j, i],
                 V[j + dj, i + step], z[j + dj, i + step], c2[j + dj, i + step],
@@ -420,7 +425,7 @@ def _sweep(
     V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
     lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
     XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY, hxx, hxy, hyy, curvature,
-    ADX, ADY,
+    ADX, ADY, bent,
 ):  # fmt: skip
     """Pass 2: faces and momentum, rows ``chunks[c] <= j < chunks[c + 1]`` per chunk.
 
@@ -434,7 +439,7 @@ def _sweep(
             V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
             lo, hi, chunks[c], chunks[c + 1], buffers[c], order, g, thr, theta, dt, dx, dy,
             kind, pt, XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
-            hxx, hxy, hyy, curvature, ADX, ADY,
+            hxx, hxy, hyy, curvature, ADX, ADY, bent,
         )  # fmt: skip
 
 
@@ -443,7 +448,7 @@ def sweep_rows(
     V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
     lo, hi, j0, j1, buffer, order, g, thr, theta, dt, dx, dy, kind, pt,
     XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY, hxx, hxy, hyy, curvature,
-    ADX, ADY,
+    ADX, ADY, bent,
 ):  # fmt: skip
     """Faces and momentum of rows ``j0 <= j < j1`` (one chunk of :func:`sweep`).
 
@@ -509,21 +514,34 @@ def sweep_rows(
                 gxc, gyc = gx[j, i], gy[j, i]
                 # the momentum flowing in from each neighbour, re-projected onto this
                 # cell's tangent plane (see :func:`bend_rate`)
-                bend = c2[j, i] * (
-                    rdx * bend_rate(xm[i - 1], UX[j, i - 1], UY[j, i - 1], gx[j, i - 1],
-                                    gy[j, i - 1], gxc, gyc)
-                    + rdx * bend_rate(-xm[i], UX[j, i + 1], UY[j, i + 1], gx[j, i + 1],
-                                      gy[j, i + 1], gxc, gyc)
-                    + rdy * bend_rate(bm[i], UX[j - 1, i], UY[j - 1, i], gx[j - 1, i],
-                                      gy[j - 1, i], gxc, gyc)
-                    + rdy * bend_rate(-am[i], UX[j + 1, i], UY[j + 1, i], gx[j + 1, i],
-                                      gy[j + 1, i], gxc, gyc)
-                )  # fmt: skip
-                bed = (c2[j, i], cth[j, i], gxc, gyc, hxx[j, i], hxy[j, i], hyy[j, i])
+                bend = 0.0
+                if bent[j, i]:  # (on a plane every neighbour has the same gradient)
+                    bend = c2[j, i] * (
+                        rdx * bend_rate(xm[i - 1], UX[j, i - 1], UY[j, i - 1], gx[j, i - 1],
+                                        gy[j, i - 1], gxc, gyc)
+                        + rdx * bend_rate(-xm[i], UX[j, i + 1], UY[j, i + 1], gx[j, i + 1],
+                                          gy[j, i + 1], gxc, gyc)
+                        + rdy * bend_rate(bm[i], UX[j - 1, i], UY[j - 1, i], gx[j - 1, i],
+                                          gy[j - 1, i], gxc, gyc)
+                        + rdy * bend_rate(-am[i], UX[j + 1, i], UY[j + 1, i], gx[j + 1, i],
+                                          gy[j + 1, i], gxc, gyc)
+                    )  # fmt: skip
+                # bed-normal stress over ρ g h, at the velocity the stage (the step, for
+                # the final Heun stage) starts from
+                normal = cth[j, i]
+                if curvature and kind != FRICTIONLESS and bent[j, i]:  # (plane: no curvature)
+                    v0 = base[0] if heun_final else V[j, i]
+                    inv = 1.0 / v0 if v0 > 0.0 else 0.0
+                    p0x = base[1] if heun_final else px0
+                    p0y = base[2] if heun_final else py0
+                    normal = normal_stress_factor(
+                        p0x * inv, p0y * inv, normal, hxx[j, i], hxy[j, i], hyy[j, i], g
+                    )
+                bed = (c2[j, i], cth[j, i], gxc, gyc, normal)
                 px, py, dpx, dpy = _momentum(
                     V[j, i], px0, py0, base, bed, dt, rdx, rdy, thr, kind, pt, heun_final,
                     xm[i] - xm[i - 1], am[i] - bm[i], xl[i] - xr[i - 1], at[i] - bt[i],
-                    al[i] - br[i], xt[i] - xt[i - 1], bend, g, curvature,
+                    al[i] - br[i], xt[i] - xt[i - 1], bend, g,
                 )  # fmt: skip
                 PX1[j, i] = px
                 PY1[j, i] = py
@@ -556,22 +574,22 @@ def bend_rate(m, ux, uy, gxn, gyn, gxc, gyc):
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
-def normal_stress_factor(ux, uy, cth, hxx, hxy, hyy, g, curvature):
+def normal_stress_factor(ux, uy, cth, hxx, hxy, hyy, g):
     """Bed-normal stress over ``ρ g h``: ``cosθ (1 + u_hᵀ (∇∇z) u_h / g)``.
 
     ``ux, uy`` are the map components of the velocity and ``hxx, hxy, hyy`` the bed's
     second derivatives. The centripetal part is ``cosθ u_hᵀ (∇∇z) u_h``, the bed's
     normal curvature along the velocity times the squared speed along the bed (to first
-    order in h/R; positive on concave beds). Without ``curvature``: ``cosθ``.
+    order in h/R; positive on concave beds).
     """
     k = ux * ux * hxx + 2.0 * ux * uy * hxy + uy * uy * hyy
-    return cth * (1.0 + k / g) if curvature else cth
+    return cth * (1.0 + k / g)
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
 def _momentum(
     v, px0, py0, base, bed, dt, rdx, rdy, thr, kind, pt, heun_final,
-    dmx, dmy, dnx, dty, dny, dtx, bend, g, curvature,
+    dmx, dmy, dnx, dty, dny, dtx, bend, g,
 ):  # fmt: skip
     """Momentum of a core cell from its flux differences, with basal resistance.
 
@@ -580,18 +598,18 @@ def _momentum(
     increments ``(ΔPx, ΔPy)``. ``dmx, dmy`` are the differences (right minus left
     face) of the mass fluxes along x and y, ``dnx, dty`` those of the x momentum
     through x and y faces, ``dny, dtx`` those of the y momentum through y and x faces.
-    ``bed`` is ``(cos²θ, cosθ, ∂z/∂x, ∂z/∂y, ∂²z/∂x², ∂²z/∂x∂y, ∂²z/∂y²)`` of the cell and
-    ``bend`` the re-projection of the inflow (the sum of :func:`bend_rate` over the
-    faces, times ``cos²θ``), added along ``∇z`` to the explicit increments. The basal
-    resistance takes the bed-normal stress of :func:`normal_stress_factor` at the
-    velocity the stage (the step, for the final Heun stage) starts from; where it is
-    not positive the material is airborne and feels no basal resistance.
+    ``bed`` is ``(cos²θ, cosθ, ∂z/∂x, ∂z/∂y, σ / (ρ g h))`` of the cell (the last from
+    :func:`normal_stress_factor` at the velocity the stage, or the step for the final
+    Heun stage, starts from; where it is not positive the material is airborne and
+    feels no basal resistance) and ``bend`` the re-projection of the inflow (the sum of
+    :func:`bend_rate` over the faces, times ``cos²θ``), added along ``∇z`` to the
+    explicit increments.
     Returns the new momentum and the explicit increments of this stage. Scalars only:
     for a helper that takes arrays and has branches, Numba keeps a reference-count
     increment and decrement per array argument and call, which in the face loop cost
     more than the whole momentum update.
     """
-    c2, cth, gx, gy, hxx, hxy, hyy = bed
+    c2, cth, gx, gy, normal = bed
     vs = v - dt * (dmx * rdx + dmy * rdy)
     # The bed-slope force of the fluxes acts on the stage's volume v; the material the
     # step brings in (or takes away), vs − v, feels it too: without this the thin rear
@@ -619,9 +637,6 @@ def _momentum(
         px = 0.0
         py = 0.0
     elif kind != FRICTIONLESS:
-        v0 = base[0] if heun_final else v
-        inv = 1.0 / v0 if v0 > 0.0 else 0.0
-        normal = normal_stress_factor(px0 * inv, py0 * inv, cth, hxx, hxy, hyy, g, curvature)
         px, py = apply_friction(v_est, px0, py0, px, py, cth, normal, gx, gy, dt, kind, pt)
     return px, py, dpx, dpy
 
@@ -671,13 +686,35 @@ def _crossing(use, fk, outward, v_here, cth_here, v_there, cth_there, arrival):
 
     ``fk`` is the (limited) mass flux, positive towards ``outward``; the donor is the
     cell it leaves. Films draining into a deposit do not count (they may never stop on
-    slopes steeper than the friction angle). Branch-free.
+    slopes steeper than the friction angle).
     """
     out = fk * outward > 0.0
     v = v_here if out else v_there
     thick = (v_here * cth_here if out else v_there * cth_there) >= arrival
-    speed = abs(fk) / v
-    return speed if (use and thick and v > 0.0) else 0.0
+    return abs(fk) / v if (use and thick and v > 0.0) else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _row_crossing(V, st, la, lb, j, cth, XM, YM, held, fac, ADX, ADY, arrival):
+    """Top speed (:func:`_crossing`) of thick material across the faces of row ``j``'s
+    core cells ``la <= i < lb`` (the fluxes of the stage just taken)."""
+    top = 0.0
+    for i in range(la, lb):
+        if st[j, i] != CORE:
+            continue
+        a, k, v = held[j, i], fac[j, i], V[j, i]
+        c = cth[j, i]
+        use, fk, _ = _limited_flux(XM[j, i], k, fac[j, i + 1], a, held[j, i + 1], ADX[j, i], 1.0)
+        top = max(top, _crossing(use, fk, 1.0, v, c, V[j, i + 1], cth[j, i + 1], arrival))
+        use, fk, _ = _limited_flux(XM[j, i - 1], k, fac[j, i - 1], a, held[j, i - 1],
+                                   ADX[j, i - 1], -1.0)  # fmt: skip
+        top = max(top, _crossing(use, fk, -1.0, v, c, V[j, i - 1], cth[j, i - 1], arrival))
+        use, fk, _ = _limited_flux(YM[j, i], k, fac[j + 1, i], a, held[j + 1, i], ADY[j, i], 1.0)
+        top = max(top, _crossing(use, fk, 1.0, v, c, V[j + 1, i], cth[j + 1, i], arrival))
+        use, fk, _ = _limited_flux(YM[j - 1, i], k, fac[j - 1, i], a, held[j - 1, i],
+                                   ADY[j - 1, i], -1.0)  # fmt: skip
+        top = max(top, _crossing(use, fk, -1.0, v, c, V[j - 1, i], cth[j - 1, i], arrival))
+    return top
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
@@ -699,7 +736,7 @@ def _limited_flux(f, k_here, k_there, held_here, held_there, held_face, outward)
 def _mass_update(
     V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
     final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, ra, rb,
-    chunks, buffers, ADX, ADY, tarr, arrival, tk_r, new_r, kacc,
+    chunks, buffers, ADX, ADY, tarr, arrival, tk_r, new_r, kacc, cr_r, watch,
 ):  # fmt: skip
     """Pass 4: new volumes; films below the threshold keep their mass but no momentum.
 
@@ -708,7 +745,7 @@ def _mass_update(
     volume that actually arrived, keeping the velocity of pass 2, so that a cell next
     to a draining one does not receive momentum without the mass that carries it.
     Rows ``chunks[c] <= j < chunks[c + 1]`` per chunk (the rows with active cells,
-    split as for the sweep; ``buffers[c]`` is chunk ``c``'s scratch, at least 3 rows
+    split as for the sweep; ``buffers[c]`` is chunk ``c``'s scratch, at least 4 rows
     of the raster's width); ``outflow[j]`` receives the volume (m³) that left row ``j``
     through open boundaries.
 
@@ -721,13 +758,13 @@ def _mass_update(
     the top speed's column are then taken in column order, as a plain loop would.
     """
     for c in prange(chunks.size - 1):
-        scratch = buffers[c][:3]
+        scratch = buffers[c][:4]
         for j in range(chunks[c], chunks[c + 1]):
             _mass_row(
                 V, st, lo[j], hi[j], j, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1,
                 PY1, outflow, final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r,
                 arg_r, mov_r, bad_r, ra, rb, scratch, ADX, ADY, tarr, arrival, tk_r, new_r,
-                kacc,
+                kacc, cr_r, watch,
             )  # fmt: skip
 
 
@@ -735,15 +772,14 @@ def _mass_update(
 def _mass_row(
     V, st, la, lb, j, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
     final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, ra, rb,
-    scratch, ADX, ADY, tarr, arrival, tk_r, new_r, kacc,
+    scratch, ADX, ADY, tarr, arrival, tk_r, new_r, kacc, cr_r, watch,
 ):  # fmt: skip
     """Row ``j`` of :func:`mass_update`, active columns ``la <= i < lb``.
 
-    ``scratch`` (3 rows of the raster's width) serves :func:`measure_row`.
+    ``scratch`` (4 rows of the raster's width) serves :func:`measure_row`.
     """
     rdx, rdy = 1.0 / dx, 1.0 / dy
     changed = 0
-    crossing = 0.0  # the top speed of thick material across the faces of the row's cells
     if la < lb:
         one = np.uint64(1)
         for i in range(np.uint64(la), np.uint64(lb)):
@@ -758,32 +794,24 @@ def _mass_row(
                                        ADX[j, i], 1.0)  # fmt: skip
             cut = use and k < 1.0
             net = net - fk * rdx if use else net
-            top = _crossing(use, fk, 1.0, v0, cth[j, i], V[j, i + one], cth[j, i + one],
-                            arrival)  # fmt: skip
             f = XM[j, i - one]
             full += f * rdx
             use, fk, k = _limited_flux(f, k_here, fac[j, i - one], a, held[j, i - one],
                                        ADX[j, i - one], -1.0)  # fmt: skip
             cut = cut or (use and k < 1.0)
             net = net + fk * rdx if use else net
-            top = max(top, _crossing(use, fk, -1.0, v0, cth[j, i], V[j, i - one],
-                                     cth[j, i - one], arrival))  # fmt: skip
             f = YM[j, i]
             full -= f * rdy
             use, fk, k = _limited_flux(f, k_here, fac[j + 1, i], a, held[j + 1, i], ADY[j, i],
                                        1.0)  # fmt: skip
             cut = cut or (use and k < 1.0)
             net = net - fk * rdy if use else net
-            top = max(top, _crossing(use, fk, 1.0, v0, cth[j, i], V[j + 1, i], cth[j + 1, i],
-                                     arrival))  # fmt: skip
             f = YM[j - 1, i]
             full += f * rdy
             use, fk, k = _limited_flux(f, k_here, fac[j - 1, i], a, held[j - 1, i],
                                        ADY[j - 1, i], -1.0)  # fmt: skip
             cut = cut or (use and k < 1.0)
             net = net + fk * rdy if use else net
-            top = max(top, _crossing(use, fk, -1.0, v0, cth[j, i], V[j - 1, i], cth[j - 1, i],
-                                     arrival))  # fmt: skip
             v = v0 + dt * net
             v = 0.0 if v < 0.0 else v
             px = PX1[j, i]
@@ -805,39 +833,45 @@ def _mass_row(
             PX1[j, i] = px if core else PX1[j, i]
             PY1[j, i] = py if core else PY1[j, i]
             changed += 1 if (core and v != Vb[j, i]) else 0
-            crossing = max(crossing, top) if core else crossing
     outflow[j] = _leaving(st, la, lb, j, dt, dx, dy, XM, YM, held, fac, ADX, ADY)
     if final:
         ra[j], rb[j] = measure_row(
             V1, PX1, PY1, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch,
-            lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r, new_r,
+            lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r, new_r, watch,
         )  # fmt: skip
         # for the rest test, material that moved with no momentum counts as motion
         # (mass crossing faces whose step the cells at rest cannot hold, or a numerical
-        # diffusion between cells barely moving), and thick material crossing faces
-        # counts as moving at |flux| / V
+        # diffusion between cells barely moving), and, once the thick cells are slow
+        # (``watch``), thick material crossing faces counts as moving at |flux| / V
         mov_r[j] += changed
-        tk_r[j] = max(tk_r[j], crossing)
+        cr_r[j] = (
+            _row_crossing(V, st, la, lb, j, cth, XM, YM, held, fac, ADX, ADY, arrival)
+            if watch
+            else 0.0
+        )
 
 
 @njit(cache=True, error_model="numpy")
 def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch,
                 lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r,
-                new_r):  # fmt: skip
+                new_r, watch):  # fmt: skip
     """Measure the state of row ``j``'s columns ``la <= i < lb`` into the per-row arrays.
 
     CFL rate, kinetic energy, top speed and its column, moving cells and the first
     non-finite column of the core cells (:func:`cell_measures`, :func:`add_cell`);
     for the rest test, the top speed of the cells at least ``arrival`` thick
-    (``tk_r``) and the number of cells that have reached that thickness without an
-    arrival time yet in ``tarr`` (``new_r``: the front advanced).
-    ``scratch`` (3 rows of the raster's width) receives the per-cell measures of a
-    vectorised pass; the sums are then taken in column order. Returns the occupied
-    columns ``first, last`` (``V > 0``, any status; ``lb, la`` if none).
+    (``tk_r``) and, with ``watch``, the number of cells that have reached that
+    thickness without an arrival time yet in ``tarr`` (``new_r``: the front advanced).
+    ``scratch`` (4 rows of the raster's width) receives the per-cell measures of a
+    vectorised pass; the sums are then taken in column order. The row's CFL rate is
+    ``(r + sqrt(r² + q)) / 2`` with ``r`` and ``q`` the largest wave rate and slope term
+    of its cells (:func:`cell_measures`; at least each cell's own rate, and exactly the
+    wave rate on a flat bed). Returns the occupied columns ``first, last`` (``V > 0``,
+    any status; ``lb, la`` if none).
     """
     if la < lb:
         for i in range(np.uint64(la), np.uint64(lb)):
-            scratch[0, i], scratch[1, i], scratch[2, i] = cell_measures(
+            scratch[0, i], scratch[1, i], scratch[2, i], scratch[3, i] = cell_measures(
                 V[j, i], PX[j, i], PY[j, i], c2[j, i], gx[j, i], gy[j, i], g, rdx, rdy, kacc
             )
     row = empty_row()
@@ -845,6 +879,7 @@ def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch
     first, last = lb, la
     thick_top2 = 0.0
     arrived = 0
+    slope_term = 0.0
     for i in range(la, lb):
         v = V[j, i]
         if st[j, i] != CORE:
@@ -864,12 +899,15 @@ def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch
         last = i + 1
         moving = px != 0.0 or py != 0.0
         row = add_cell(row, i, moving, scratch[0, i], scratch[1, i], scratch[2, i])
+        slope_term = max(slope_term, scratch[3, i])
         if v * cth[j, i] >= arrival:
             if moving:
                 thick_top2 = max(thick_top2, scratch[1, i])
-            if math.isnan(tarr[j, i]):
+            if watch and math.isnan(tarr[j, i]):
                 arrived += 1
-    store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)
+    rate, ke, top2, arg, count = row
+    lam = 0.5 * (rate + math.sqrt(rate * rate + slope_term))
+    store_row((lam, ke, top2, arg, count), bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)
     tk_r[j] = math.sqrt(thick_top2)
     new_r[j] = arrived
     return first, last
@@ -927,26 +965,27 @@ def store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r):
 
 @njit(cache=True, forceinline=True, error_model="numpy")
 def cell_measures(v, px, py, c2, gx, gy, g, rdx, rdy, kacc):
-    """CFL rate, squared speed along the bed and kinetic energy of a cell with ``v > 0``.
+    """Wave rate, squared speed along the bed, kinetic energy and slope term of a cell.
 
     The wave rate is ``r = (|u| + a)/dx + (|v| + a)/dy`` with ``a = sqrt(g c2 W)``,
     ``W = c2 v``; ``rdx, rdy`` are the reciprocal spacings. A layer on a slope gains
     speed during the step, at up to ``A = g cos²θ |∇z|`` (map components: g sinθ cosθ),
     so the CFL rate ``λ`` is the one whose step ``dt = C/λ`` keeps
-    ``(r + A dt / min(dx, dy)) dt <= C``: ``λ = (r + sqrt(r² + kacc A / g)) / 2`` with
-    ``kacc = 4 g C / min(dx, dy)`` (0: the wave rate alone). Without it a thin layer
-    released on a 75° slope, whose waves are slow, takes a first step of seconds in
-    which it crosses cells. Branch-free (meaningless for ``v <= 0``, which
-    :func:`add_cell` skips).
+    ``(r + A dt / min(dx, dy)) dt <= C``: ``λ = (r + sqrt(r² + q)) / 2`` with the slope
+    term ``q = kacc A / g``, ``kacc = 4 g C / min(dx, dy)`` (0: the wave rate alone) and
+    ``|∇z|`` bounded by ``|∂z/∂x| + |∂z/∂y|`` (at most √2 times it; no root).
+    :func:`measure_row` forms ``λ`` from the row's largest ``r`` and ``q``. Without it a
+    thin layer released on a 75° slope, whose waves are slow, takes a first step of
+    seconds in which it crosses cells. For a cell with ``v > 0``; branch-free
+    (meaningless for ``v <= 0``, which :func:`add_cell` skips).
     """
     ux = px / v
     uy = py / v
     a = math.sqrt(g * c2 * c2 * v)
     rate = (abs(ux) + a) * rdx + (abs(uy) + a) * rdy
-    lam = 0.5 * (rate + math.sqrt(rate * rate + kacc * c2 * math.sqrt(gx * gx + gy * gy)))
     uz = gx * ux + gy * uy
     w2 = ux * ux + uy * uy + uz * uz
-    return lam, w2, 0.5 * v * w2
+    return rate, w2, 0.5 * v * w2, kacc * c2 * (abs(gx) + abs(gy))
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")

@@ -7,6 +7,7 @@ tests and the benchmarks.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -16,8 +17,10 @@ from runout.constants import GRAVITY
 from runout.rheology import Rheology
 
 __all__ = [
+    "ArcBed",
     "coulomb_block_acceleration",
     "mangeney",
+    "point_mass_on_arc_bed",
     "ritter",
     "uniform_layer_speed",
 ]
@@ -114,3 +117,115 @@ def uniform_layer_speed(
     if not sol.success:  # pragma: no cover - scipy failure
         raise RuntimeError(f"reference ODE failed: {sol.message}")
     return np.maximum(sol.y[0], 0.0)
+
+
+@dataclass(frozen=True)
+class ArcBed:
+    """A slope section: straight at ``upper`` degrees, a circular arc, straight at ``lower``.
+
+    ``x`` is horizontal (map) distance, downslope positive; the bed falls at ``upper``
+    degrees for ``0 <= x < length`` (horizontal length), then follows an arc of
+    ``radius`` (m) to ``lower`` degrees, then stays at ``lower``. ``lower < upper``
+    makes the arc concave (the bed flattens), ``lower > upper`` convex. On the arc the
+    sine of the slope angle is linear in ``x`` (``d sinθ / dx = ∓1/R``: a circle), so
+    the elevation is exact: ``z = z_a + (cosθ(x) − cosθ_a) / k`` with ``k = d sinθ/dx``.
+    ``z(0) = 0``.
+    """
+
+    upper: float
+    lower: float
+    radius: float
+    length: float
+
+    @property
+    def arc_end(self) -> float:
+        """Horizontal position of the end of the arc (m)."""
+        s1, s2 = (math.sin(math.radians(a)) for a in (self.upper, self.lower))
+        return self.length + abs(s2 - s1) * self.radius
+
+    @property
+    def concave(self) -> bool:
+        return self.lower < self.upper
+
+    def _k(self) -> float:
+        return (-1.0 if self.concave else 1.0) / self.radius
+
+    def slope_sine(self, x: ArrayLike) -> NDArray[np.float64]:
+        """Sine of the slope angle (downslope positive) at ``x``."""
+        x = np.asarray(x, dtype=float)
+        s1, s2 = (math.sin(math.radians(a)) for a in (self.upper, self.lower))
+        arc = s1 + self._k() * (x - self.length)
+        return np.where(x < self.length, s1, np.where(x > self.arc_end, s2, arc))
+
+    def elevation(self, x: ArrayLike) -> NDArray[np.float64]:
+        """Bed elevation (m) at ``x``."""
+        x = np.asarray(x, dtype=float)
+        t1 = math.tan(math.radians(self.upper))
+        c1 = math.cos(math.radians(self.upper))
+        za = -t1 * self.length
+        k = self._k()
+        s = self.slope_sine(np.clip(x, self.length, self.arc_end))
+        on_arc = za + (np.sqrt(1.0 - s * s) - c1) / k
+        zb = za + (math.cos(math.radians(self.lower)) - c1) / k
+        t2 = math.tan(math.radians(self.lower))
+        return np.where(
+            x < self.length,
+            -t1 * x,
+            np.where(x > self.arc_end, zb - t2 * (x - self.arc_end), on_arc),
+        )
+
+    def curvature(self, x: ArrayLike) -> NDArray[np.float64]:
+        """Signed curvature (1/m): ``+1/R`` on a concave arc, ``−1/R`` on a convex one."""
+        x = np.asarray(x, dtype=float)
+        on = (x >= self.length) & (x <= self.arc_end)
+        return np.where(on, (1.0 if self.concave else -1.0) / self.radius, 0.0)
+
+
+def point_mass_on_arc_bed(
+    bed: ArcBed,
+    friction_coefficient: float,
+    x0: float,
+    t_end: float,
+    *,
+    curvature: bool = True,
+    gravity: float = GRAVITY,
+):
+    """A Coulomb point mass released at rest at ``x0`` on an :class:`ArcBed`.
+
+    Along the bed ``du/dt = g sinθ − μ (g cosθ + κ u²)`` while it moves (``κ`` the signed
+    curvature: the centripetal part of the normal stress, added on a concave bed and
+    taken off on a convex one; without ``curvature``: ``μ g cosθ`` alone), with
+    ``dx/dt = u cosθ``. Where the normal stress would be negative the mass is airborne
+    and feels no friction (it is kept on the bed: use arcs where that does not
+    happen). Integrated by scipy's RK45 to ``rtol = 1e-10``; it stops for good where the
+    drive cannot overcome static friction.
+
+    Returns
+    -------
+    scipy.integrate.OdeSolution, float
+        The dense solution of ``(x, u)`` in time, and the time at which it stopped
+        (``inf`` if it did not).
+    """
+
+    def rate(_t, y):
+        x, u = y
+        s = float(bed.slope_sine(x))
+        c = math.sqrt(1.0 - s * s)
+        normal = gravity * c + (float(bed.curvature(x)) * u * u if curvature else 0.0)
+        a = gravity * s - friction_coefficient * max(normal, 0.0)
+        if u <= 0.0 and a <= 0.0:
+            return [0.0, 0.0]
+        return [u * c, a]
+
+    def stopped(t, y):
+        return y[1] if t > 0.0 else 1.0
+
+    stopped.terminal = True
+    stopped.direction = -1
+    sol = solve_ivp(
+        rate, (0.0, t_end), [x0, 0.0], dense_output=True, events=stopped, rtol=1e-10, atol=1e-10
+    )
+    if not sol.success:  # pragma: no cover - scipy failure
+        raise RuntimeError(f"reference ODE failed: {sol.message}")
+    t_stop = float(sol.t_events[0][0]) if sol.t_events[0].size else math.inf
+    return sol.sol, t_stop

@@ -11,24 +11,63 @@ map area), ``u = (u_x, u_y)`` the map projection of the bed-parallel velocity an
 ``W = cos²θ V = h cosθ``,
 
     ∂t V + ∇·(V u) = 0
-    ∂t (V u) + ∇·(V u ⊗ u) + ∇(g W² / 2) = −g W ∇z − (τ_b / ρ) u / (cosθ |w|)·|u|/|u|
+    ∂t (V u) + ∇·(V u ⊗ u) + ∇(g W² / 2) = −g W ∇z − cos²θ (uᵀ H u) V ∇z − (τ_b / ρ) e / (cosθ L)
 
-where ``|w| = sqrt(|u|² + (∇z·u)²)`` is the true speed along the bed and ``τ_b`` the
-rheology's basal closure at ``(h, |w|)`` with bed-normal stress ``ρ g h cosθ``. On a
-plane inclined at θ this is exactly the Savage–Hutter system in slope-parallel
-coordinates (``ξ = x / cosθ``, bed-normal ``h``, slope-parallel speed ``u_x / cosθ``),
-which is what the Mangeney et al. (2000) dam break checks. A lake at rest has
-``z + W`` constant. Curvature (centrifugal) terms are not included.
+where ``H = ∇∇z`` is the Hessian of the bed, ``e = u/|u|``, ``L = sqrt(1 + (∇z·e)²)``,
+``|w| = L |u|`` the true speed along the bed and ``τ_b`` the rheology's basal closure at
+``(h, |w|)`` with the bed-normal stress
+
+    σ = ρ h (g cosθ + cosθ uᵀ H u)
+
+(``cosθ uᵀ H u`` is the bed's normal curvature along the velocity times the squared
+speed along the bed: positive on concave beds, negative on convex ones, to first order in
+h/R; Savage & Hutter 1991, Gray et al. 1999, RAMMS, AvaFrame's ``curvAccInFriction``).
+It enters the pressure-dependent part of every rheology (Coulomb's friction,
+Voellmy's μσ, Chen's σ sinφ), not the pressure gradient; where σ ≤ 0 the material is
+airborne and feels no basal resistance at all that step (``curvature=False`` drops the
+centripetal part).
+
+The term ``−cos²θ (uᵀ H u) V ∇z`` is the vertical acceleration of material that follows
+the bed (Denlinger & Iverson 2004: a point mass on ``z(x, y)`` has
+``ẍ = −(g + ẋᵀ H ẋ) cos²θ ∇z``). Without it momentum carried in map projection across a
+change of slope turns into speed along the bed in proportion to 1/cosθ: steepening
+creates kinetic energy, flattening destroys it. The scheme does not discretise it as a
+source: the momentum each face brings into a cell carries the donor's bed-tangent
+velocity ``w = (u, ∇z_n·u)``, and it is re-projected onto the receiving cell's tangent
+plane, ``u ← u + cos²θ_c ((∇z_n − ∇z_c)·u) ∇z_c`` (the finite-area form of Rauter &
+Tuković 2018, the surface-tangent velocity of Christen et al. 2010). On smooth beds this
+tends to the term above; at a sharp break it is the inelastic loss of the normal
+velocity, so a frictionless thin layer keeps ``½|w|² + g z`` along smooth paths and never
+gains kinetic energy at a break. On a plane inclined at θ the system is exactly
+Savage–Hutter in slope-parallel coordinates (``ξ = x / cosθ``, bed-normal ``h``,
+slope-parallel speed ``u_x / cosθ``), which is what the Mangeney et al. (2000) dam break
+checks. A lake at rest has ``z + W`` constant.
 
 Numerics
 --------
-Finite volumes on the node raster: HLL fluxes (:mod:`runout.depthavg._riemann`), a
-continuous bed at faces with a well-balanced half-cell source, surface/depth
-reconstruction blended by Froude number (first order, or MUSCL with a
-generalised-minmod limiter and Heun's SSP-RK2 for ``order=2``), semi-implicit basal
-resistance that stops but never reverses (:mod:`runout.depthavg._friction`), no
-mass transfer between cells held at rest, an outflow limiter that keeps volumes
-non-negative, and an active set of wet cells plus a halo.
+Finite volumes on the node raster: HLL fluxes (:mod:`runout.depthavg._riemann`; each
+side advects its own volume ``W / cos²θ``), a continuous bed at faces with a
+well-balanced half-cell source, surface/depth reconstruction blended by Froude number
+(first order, or MUSCL with a generalised-minmod limiter and Heun's SSP-RK2 for
+``order=2``), semi-implicit basal resistance that stops but never reverses
+(:mod:`runout.depthavg._friction`), an outflow limiter that keeps volumes non-negative,
+and an active set of wet cells plus a halo. The bed-slope force acts on the volume a
+step ends with (the mass a step moves feels gravity during it); the CFL rate includes
+the acceleration the slope gives during the step. The bed's second derivatives are the
+centred differences of the cell gradients (a stencil two cells wide each side, which
+smooths a 5 m DEM's noise over 20 m).
+
+Rest and equilibria: a cell that was at rest stays at rest unless the drive exceeds its
+static resistance (the yield stress, the friction angle); a face carries no mass when
+its two cells are held *and* the static resistance holds the surface step across it
+(``g W_f |Δη| L <= τ_b(h, 0) / (ρ cosθ)`` per unit map area), so that a deposit is a true
+equilibrium of the scheme that is statically admissible face by face (Bouchut et al.
+2003; Fernández-Nieto, Noble & Vila 2010). :meth:`DepthAveragedFlow.run_until` ends a run
+at rest when nothing moved in two consecutive steps, or when every cell at least
+``arrival_threshold`` thick is slower than ``rest_speed`` (its speed, and the speed
+``|flux| / V`` at which its material crosses its faces) and no cell has newly reached
+``arrival_threshold``; films thinner than that may drain for ever on slopes steeper than
+the friction angle and do not keep a run going.
 """
 
 from __future__ import annotations
@@ -98,19 +137,24 @@ class DepthAveragedFlow(Component):
         Force this time step (s) instead of the CFL step (stability studies). A
         step beyond the stability limit is detected when the run blows up.
     rest_speed : float
-        Speed (m/s) under which :meth:`run_until` considers the material at rest
-        once it has moved faster than twice that speed.
+        Speed (m/s) under which :meth:`run_until` considers material at least
+        ``arrival_threshold`` thick at rest (once the flow has moved faster than twice
+        that speed); the run ends when all of it is, and the front has stopped
+        advancing (see the module docstring).
     stop_energy_fraction : float
-        :meth:`run_until` also ends when the kinetic energy has dropped below this
-        fraction of its peak (0.01, as AvaFrame's default; 0 disables it). Films on
-        slopes steeper than the friction angle never stop exactly under Voellmy or
-        rate-dependent laws; they drain ever more slowly.
+        If > 0, :meth:`run_until` also ends when the kinetic energy has dropped below
+        this fraction of its peak (AvaFrame's default criterion is 0.01). 0, the
+        default, ends a run only at rest: a fraction of the energy may end it while the
+        front still advances.
     limiter_theta : float
         θ of the generalised minmod limiter for ``order=2``, in [1, 2].
     max_dt : float
         Upper bound of the time step (s).
     threads : int, optional
         Numba threads for the kernels (default: Numba's setting).
+    curvature : bool
+        Include the centripetal part of the bed-normal stress in the basal resistance
+        (on by default; see the module docstring).
 
     Examples
     --------
@@ -274,6 +318,7 @@ class DepthAveragedFlow(Component):
             np.full(NY, -1, dtype=np.int64),
             np.zeros(NY),
             np.zeros(NY, dtype=np.int64),
+            np.zeros(NY),
         )
         bounds = np.array([0, NY, PAD, NY - PAD, PAD, NX - PAD, 0, 0, NY, 0, NX], dtype=np.int64)
         self._active = (

@@ -135,6 +135,23 @@ def test_cell_slopes_limit_like_minmod():
                        THR, theta) == (0.0, 0.0, 0.0, 0.0)  # fmt: skip
 
 
+def test_cell_slopes_of_a_uniform_layer_across_a_slope_break_are_zero():
+    """A layer of one bed-normal thickness over a 30°/60°/75° bed: no depth slope.
+
+    (The pressure depth W = h cosθ jumps at the breaks; reconstructed from W, the cell
+    on the break would extrapolate a thinner face towards the steeper side and hold
+    back its outflow.)
+    """
+    h = 0.4
+
+    def cell(angle, u):
+        c = math.cos(math.radians(angle))
+        return (h / c, 0.0, c * c, c, CORE, u, 0.0, 0.0)
+
+    dW, _, _, _ = cell_slopes(cell(60.0, 3.0), cell(30.0, 4.0), cell(75.0, 2.0), THR, 1.5)
+    assert abs(dW) < 1e-15  # round-off of h / cosθ · cosθ
+
+
 @pytest.mark.parametrize(("dj", "di"), [(1, 0), (0, 1)])
 def test_row_of_faces_equals_face_by_face_with_walls_and_open_ghosts(dj, di):
     """A row mixing core cells, walls and an open ghost: the fix-up must catch them all."""

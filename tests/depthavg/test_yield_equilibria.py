@@ -1,0 +1,110 @@
+"""Slumps held by a friction angle or a yield stress: deposits that are true equilibria.
+
+A column collapses against a wall on a flat bed and comes to rest, with default
+settings (the run ends at rest, not at a fraction of its kinetic energy). At rest the
+deposit must be statically admissible face by face (surface slope at most tanδ;
+``ρ g h |∂h/∂x|`` at most ``τ_y``), within 5 %, on faces whose two cells are wet, and at
+least as long as the shortest pile the material can hold against the wall:
+``sqrt(2A / tanδ)`` for a Coulomb section of area ``A``, ``(3A / (2 sqrt(2τ_y/ρg)))^(2/3)``
+for a Bingham one (the yield profile ``h² = 2τ_y (L − x)/(ρ g)``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from landlab import RasterModelGrid
+
+from runout.constants import GRAVITY
+from runout.depthavg import DepthAveragedFlow
+from runout.rheology import Bingham, Coulomb
+
+WET = 1e-4  # m: the default wet threshold
+
+
+def _slump(rheology, length, height, dx, extent, t_end):
+    n = round(extent / dx)
+    grid = RasterModelGrid((3, n + 2), xy_spacing=dx, xy_of_lower_left=(-dx, 0.0))
+    grid.add_zeros("topographic__elevation", at="node")
+    h = grid.add_zeros("flow__thickness", at="node")
+    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+    h[(grid.status_at_node == 0) & (grid.x_of_node < length)] = height
+    flow = DepthAveragedFlow(grid, rheology)  # the defaults
+    x = grid.x_of_node.reshape(3, -1)[1, 1:-1]
+    fronts = []
+
+    def row(name):
+        return grid.at_node[name].reshape(3, -1)[1, 1:-1]
+
+    def front(f):
+        fronts.append((f.time, x[row("flow__thickness") > WET].max() + 0.5 * dx))
+
+    end = flow.run_until(t_end, output_interval=0.05, callback=front)
+    times, positions = np.array(fronts).T
+    t95 = times[np.argmax(positions >= 0.95 * positions[-1])]
+    return flow, row, end, t95, positions[-1]
+
+
+def _face_ratio(h, dx, holdable):
+    """Largest ``|∂h/∂x|`` over what the material holds, on faces with two wet cells."""
+    both = (h[1:] > WET) & (h[:-1] > WET)
+    return float(np.max(np.abs(np.diff(h))[both] / (dx * holdable(0.5 * (h[1:] + h[:-1])[both]))))
+
+
+def test_coulomb_slump_comes_to_rest_statically_admissible():
+    friction, length, height, dx = 30.0, 1.0, 1.5, 0.02
+    flow, row, end, t95, front = _slump(
+        Coulomb(friction_angle=friction), length, height, dx, 8.0, 60.0
+    )
+    tan = math.tan(math.radians(friction))
+    ratio = _face_ratio(row("flow__thickness"), dx, lambda hf: tan + 0.0 * hf)
+    static_min = math.sqrt(2.0 * length * height / tan)
+    print(f"coulomb: rest at {end:.2f} s, front {front:.3f} m (static minimum {static_min:.3f}),"
+          f" t95 {t95:.2f} s, surface slope / tanδ {ratio:.3f}")  # fmt: skip
+    assert end < 60.0 and np.all(row("flow__speed") == 0.0)
+    assert ratio <= 1.05
+    assert front >= static_min
+    assert end <= 2.0 * t95
+    h = row("flow__thickness").copy()
+    for _ in range(200):
+        flow.run_one_step(0.01)
+    np.testing.assert_array_equal(row("flow__thickness"), h)  # a true equilibrium
+
+
+def _bingham_slump():
+    tau, length, height, dx = 400.0, 4.0, 1.0, 0.05
+    mud = Bingham(yield_stress=tau, viscosity=300.0, density=2000.0)
+    flow, row, end, t95, front = _slump(mud, length, height, dx, 20.0, 200.0)
+    return flow, row, end, t95, front, tau, length * height, dx, mud.density
+
+
+@pytest.fixture(scope="module")
+def bingham_slump():
+    return _bingham_slump()
+
+
+def test_bingham_slump_comes_to_rest_statically_admissible(bingham_slump):
+    flow, row, end, t95, front, tau, area, dx, rho = bingham_slump
+    ratio = _face_ratio(row("flow__thickness"), dx, lambda hf: tau / (rho * GRAVITY * hf))
+    static_min = (3.0 * area / (2.0 * math.sqrt(2.0 * tau / (rho * GRAVITY)))) ** (2.0 / 3.0)
+    print(f"bingham: rest at {end:.2f} s, front {front:.3f} m (static minimum {static_min:.3f}),"
+          f" t95 {t95:.2f} s, rho g h |dh/dx| / tau_y {ratio:.3f}")  # fmt: skip
+    assert end < 200.0 and np.all(row("flow__speed") == 0.0)
+    assert ratio <= 1.05
+    assert front >= static_min
+    h = row("flow__thickness").copy()
+    for _ in range(200):
+        flow.run_one_step(0.05)
+    np.testing.assert_array_equal(row("flow__thickness"), h)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the yielded interior creeps on (U ∝ (τ_b − τ_y)² near the yield stress) for "
+    "2.6 times as long as the front takes to reach 95 % of its extent at dx = 5 cm",
+)
+def test_bingham_slump_comes_to_rest_within_twice_its_front_time(bingham_slump):
+    _, _, end, t95, *_ = bingham_slump
+    assert end <= 2.0 * t95
