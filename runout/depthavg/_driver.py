@@ -141,6 +141,18 @@ def cell_geometry(z, st, dx, dy, c2, cth, gx, gy, j0, j1):
 
 
 @njit(cache=True)
+def copy_ghost_geometry(arrays, ghosts, j0, j1):
+    """Every ghost of rows ``j0 <= j < j1`` takes its image's values of ``arrays``
+    (a tuple of float rasters: cos²θ, cosθ and the bed gradient, or the curvature)."""
+    gj, gi, sj, si = ghosts[0], ghosts[1], ghosts[2], ghosts[3]
+    for k in range(gj.size):
+        if gj[k] < j0 or gj[k] >= j1:
+            continue
+        for a in arrays:
+            a[gj[k], gi[k]] = a[sj[k], si[k]]
+
+
+@njit(cache=True)
 def _difference(a, b, sa, sb, spacing):
     """Centred difference of a cell's neighbours ``a`` (behind) and ``b`` (ahead) of
     status ``sa, sb``, divided by the distance between them; one-sided (from the cell's
@@ -240,6 +252,21 @@ def fill_looped_flags(held, fac, ghosts):
             fac[gj[k], gi[k]] = fac[sj[k], si[k]]
 
 
+@njit(cache=True)
+def fill_looped_weights(BX, BY, ghosts):
+    """Looped ghosts carry the hydrostatic weights of their image.
+
+    A ghost's own neighbours differ from its image's where a looped edge meets a wall
+    (a corner ghost is looped, its image's neighbour closed), so weights computed there
+    would give the two faces of a looped pair different fluxes and lose mass.
+    """
+    gj, gi, sj, si, gtype, _, _ = ghosts
+    for k in range(gj.size):
+        if gtype[k] == LOOPED:
+            BX[gj[k], gi[k]] = BX[sj[k], si[k]]
+            BY[gj[k], gi[k]] = BY[sj[k], si[k]]
+
+
 # -- whole-step helpers ----------------------------------------------------------------
 def _copy3_kernel(a0, a1, a2, b0, b1, b2, lo, hi, j0, j1, pad):
     NX = a0.shape[1]
@@ -337,15 +364,18 @@ _row_extents, _row_extents_serial = parallel_and_serial(_row_extents_kernel)
 
 
 @njit(cache=True)
-def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, parallel=True, scan=True):
+def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, ghosts, parallel=True, scan=True):
     """Active columns: cells holding material, widened by ``halo`` in x and y.
 
     Only the previous active columns can hold material, except inflow nodes, which
-    are added explicitly. With ``scan=False`` the occupied columns ``ra, rb`` were
-    already measured (by the final stage of the step, in the active rows only: the
-    others, where nothing can be, are cleared here). ``bounds`` = (first row, last
-    row + 1, jmin, jmax, imin, imax, active cell count, then the window touched since
-    the fields were last written: row from, row to, column from, column to).
+    are added explicitly, and the looped ghosts of occupied cells (``ghosts``: the
+    layout's ghost table), so that the cells next to a ghost on the far side of a
+    looped edge, which receive what crosses it, are active too. With ``scan=False``
+    the occupied columns ``ra, rb`` were already measured (by the final stage of the
+    step, in the active rows only: the others, where nothing can be, are cleared
+    here). ``bounds`` = (first row, last row + 1, jmin, jmax, imin, imax, active cell
+    count, then the window touched since the fields were last written: row from, row
+    to, column from, column to).
     """
     NY = V.shape[0]
     if scan and parallel:
@@ -357,6 +387,16 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, parallel=True, scan=T
             if j < bounds[0] or j >= bounds[1]:
                 ra[j] = 0
                 rb[j] = 0
+    gj, gi, sj, si, gtype = ghosts[0], ghosts[1], ghosts[2], ghosts[3], ghosts[4]
+    for m in range(gj.size):
+        if gtype[m] == LOOPED and V[sj[m], si[m]] > 0.0:
+            j, i = gj[m], gi[m]
+            if ra[j] >= rb[j]:
+                ra[j] = i
+                rb[j] = i + 1
+            else:
+                ra[j] = min(ra[j], i)
+                rb[j] = max(rb[j], i + 1)
     nj, ni = inflow[0], inflow[1]
     for m in range(nj.size):
         j, i = nj[m], ni[m]
@@ -553,6 +593,7 @@ def _stage(
             V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, w0, w1, g, thr, True, V1, PX1, PY1,
             UX, UY, BX, BY, record, t, rho, arrival, hmax, smax, pmax, tarr,
         )  # fmt: skip
+    fill_looped_weights(BX, BY, ghosts)
     chunks = np.empty(parts + 1, dtype=np.int64)
     split_rows(lo, hi, r0, r1, parts, chunks)
     buffers = np.zeros((parts, BUFFER_ROWS, V.shape[1]))
@@ -718,13 +759,16 @@ def advance(
                 acc[ACC_ENERGY_IN] += energy * cell_area
                 j0 = max(0, bounds[0] - 2)
                 j1 = min(z.shape[0], bounds[1] + 2)
+                copy_ghost_geometry((z,), ghosts, j0, j1)
                 face_beds(z, st, zfx, zfy, j0, j1)
                 cell_geometry(z, st, dx, dy, c2, cth, gx, gy, j0, j1)
+                copy_ghost_geometry((c2, cth, gx, gy), ghosts, j0, j1)
                 bed_curvature(gx, gy, st, dx, dy, hxx, hxy, hyy, j0, j1)
+                copy_ghost_geometry((hxx, hxy, hyy), ghosts, j0, j1)
                 bend_flags(gx, gy, bent, j0, j1)
         t += dt
         steps += 1
-        update_active(state[0], lo, hi, halo, ra, rb, bounds, inflow, par, False)
+        update_active(state[0], lo, hi, halo, ra, rb, bounds, inflow, ghosts, par, False)
         acc[ACC_LAMBDA] = max(_row_max(lam_r, r0, r1), inflow_rate(state, c2, inflow, g, dx, dy))
         acc[ACC_KINETIC] = ke
         acc[ACC_PEAK_KINETIC] = max(acc[ACC_PEAK_KINETIC], ke)

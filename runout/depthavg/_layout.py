@@ -14,7 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 from landlab import NodeStatus, RasterModelGrid
 
-from runout.depthavg._driver import bed_curvature, bend_flags, cell_geometry, face_beds
+from runout.depthavg._driver import (
+    bed_curvature,
+    bend_flags,
+    cell_geometry,
+    copy_ghost_geometry,
+    face_beds,
+)
 from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN
 
 PAD = 2
@@ -169,15 +175,13 @@ def build_geometry(layout: Layout, elevation: np.ndarray, dx: float, dy: float) 
     zfy = np.zeros((2, NY - 1, NX))
     face_beds(z, st, zfx, zfy, 0, NY)
     cell_geometry(z, st, float(dx), float(dy), c2, cth, gx, gy, 0, NY)
-    for a in (c2, cth, gx, gy):
-        a[gj[open_ghost], gi[open_ghost]] = a[sj[open_ghost], si[open_ghost]]
+    # every ghost (open or looped) takes its image's geometry: a ghost's own
+    # neighbours differ from its image's where an edge meets a wall, and the two faces
+    # of a looped pair must see the same cells
+    copy_ghost_geometry((c2, cth, gx, gy), layout.ghosts, 0, NY)
     hxx, hxy, hyy = (np.zeros((NY, NX)) for _ in range(3))
     bed_curvature(gx, gy, st, float(dx), float(dy), hxx, hxy, hyy, 0, NY)
-    for a in (hxx, hxy, hyy):
-        a[gj[open_ghost], gi[open_ghost]] = a[sj[open_ghost], si[open_ghost]]
-    layout.fill_halo(hxx)
-    layout.fill_halo(hxy)
-    layout.fill_halo(hyy)
+    copy_ghost_geometry((hxx, hxy, hyy), layout.ghosts, 0, NY)
     bent = np.zeros((NY, NX), dtype=np.uint8)
     bend_flags(gx, gy, bent, 0, NY)
     return Geometry(

@@ -426,7 +426,9 @@ class DepthAveragedFlow(Component):
         lo, hi, ra, rb, bounds = self._active
         lo[:] = PAD
         hi[:] = lay.shape[1] - PAD
-        drv.update_active(V, lo, hi, self.order, ra, rb, bounds, self._inflow_arrays()[:2])
+        drv.update_active(
+            V, lo, hi, self.order, ra, rb, bounds, self._inflow_arrays()[:2], lay.ghosts
+        )
         bounds[7:11] = (0, V.shape[0], 0, V.shape[1])  # the next write covers the map
         rows = self._rows
         drv.measure(
