@@ -64,6 +64,27 @@ PARAMETER_SLOTS = 8
 """Length of the rheology parameter vector the kernels take (padded; held as a tuple)."""
 
 
+@njit(cache=True, forceinline=True)
+def parameter_tuple(params):
+    """The first :data:`PARAMETER_SLOTS` rheology parameters as a tuple of scalars.
+
+    A Numba tuple has a length fixed when the function is compiled, so it is written
+    out here; the check below refuses to import a module whose ``PARAMETER_SLOTS``
+    differs from it (raising the slots means adding entries here).
+    """
+    return (params[0], params[1], params[2], params[3], params[4], params[5], params[6],
+            params[7])  # fmt: skip
+
+
+_built = len(parameter_tuple.py_func(np.zeros(PARAMETER_SLOTS + 64)))
+if _built != PARAMETER_SLOTS:
+    raise ImportError(
+        f"runout.depthavg._stage: PARAMETER_SLOTS = {PARAMETER_SLOTS} but parameter_tuple "
+        f"builds {_built} entries; "
+        "write out one entry per slot in parameter_tuple"
+    )
+
+
 # -- pass 1: primitives ----------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
 def window(lo, hi, j, pad, NX):
@@ -433,7 +454,7 @@ def _sweep(
     start of the stage) is chunk ``c``'s: see :func:`sweep_rows`.
     """
     # the parameters as scalars (a tuple): no reference counting of an array per call
-    pt = (params[0], params[1], params[2], params[3], params[4], params[5], params[6], params[7])
+    pt = parameter_tuple(params)
     for c in prange(chunks.size - 1):
         sweep_rows(
             V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,

@@ -278,7 +278,7 @@ class DepthAveragedFlow(Component):
         if params.size > PARAMETER_SLOTS:
             raise ValueError(
                 f"{type(rheology).__name__} has {params.size} kernel parameters; "
-                f"the solver holds at most {PARAMETER_SLOTS} (raise PARAMETER_SLOTS)"
+                f"the solver holds at most {PARAMETER_SLOTS}"
             )
         self._params = np.zeros(PARAMETER_SLOTS)
         self._params[: params.size] = params
@@ -410,7 +410,7 @@ class DepthAveragedFlow(Component):
         cth = self._geometry.cth
         V, PX, PY = self._state
         h = lay.to_internal(np.nan_to_num(grid.at_node["flow__thickness"]))
-        old = V.sum() * grid.dx * grid.dy
+        old = V[core].sum() * grid.dx * grid.dy  # not the ghost copies at open/looped edges
         V[:] = np.where(core, h / cth, 0.0)
         PX[:] = np.where(core, V * lay.to_internal(grid.at_node["flow__velocity_x"]), 0.0)
         PY[:] = np.where(core, V * lay.to_internal(grid.at_node["flow__velocity_y"]), 0.0)
@@ -843,9 +843,10 @@ class DepthAveragedFlow(Component):
         if j1 <= j0:
             return 0.0
         v = V[j0:j1]
+        core = self._layout.status[j0:j1] == CORE  # not the ghost copies at the edges
         with np.errstate(divide="ignore", invalid="ignore"):
             speed = np.where(v > 0.0, np.hypot(PX[j0:j1], PY[j0:j1]) / np.where(v > 0, v, 1.0), 0.0)
-        return float(v[speed > self.rest_speed].sum()) * self._grid.dx * self._grid.dy
+        return float(v[core & (speed > self.rest_speed)].sum()) * self._grid.dx * self._grid.dy
 
     def mass_balance(self) -> dict[str, float]:
         """Volumes (m³): released, added, inflow, outflow, entrained, in_domain, imbalance.
