@@ -563,8 +563,13 @@ def _stage(
     curvature,
     kacc,
     watch,
+    track,
+    fluxes,
 ):
     """One stage ``dst = src + dt L(src)`` with friction; returns the volume to open boundaries.
+
+    With ``track > 0`` what crosses each face is added to ``fluxes`` with that weight
+    (1 at first order, 1/2 per Heun stage): see :func:`runout.depthavg._stage.track_fluxes`.
 
     ``base`` is the state at the start of the step (used by the final Heun stage). The
     ``final`` stage of a step measures the new state into ``rows`` and the occupied
@@ -622,14 +627,14 @@ def _stage(
             V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
             final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
             rows[4], rows[5], ra, rb, chunks, buffers, ADX, ADY, peaks[3], arrival,
-            rows[6], rows[7], kacc, rows[8], watch,
+            rows[6], rows[7], kacc, rows[8], watch, UX, UY, track, fluxes,
         )  # fmt: skip
     else:
         mass_update_serial(
             V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
             final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
             rows[4], rows[5], ra, rb, chunks, buffers, ADX, ADY, peaks[3], arrival,
-            rows[6], rows[7], kacc, rows[8], watch,
+            rows[6], rows[7], kacc, rows[8], watch, UX, UY, track, fluxes,
         )  # fmt: skip
     return outflow[r0:r1].sum()
 
@@ -656,15 +661,17 @@ def advance(
     max_steps,
     acc,
     where,
+    fluxes,
 ):
     """Advance the state from ``t`` towards ``t_stop``.
 
     ``settings`` (float64) = dx, dy, g, cfl, thr, theta, fixed_dt, rho, arrival,
     rest_speed, entrainment, energy_budget, max_dt, inflow_end, zmin, order, halo,
     stop_fraction, threads, curvature (1: the centripetal part in the basal normal
-    stress) (threads: the number of row chunks of the parallel kernels; no
-    ``numba.get_num_threads`` in here: a compiled call of it is a dynamic global and
-    would keep this function out of the cache).
+    stress), track (1: add what crosses each face to ``fluxes``). threads: the number
+    of row chunks of the parallel kernels (no ``numba.get_num_threads`` in here: a
+    compiled call of it is a dynamic global and would keep this function out of the
+    cache).
     Returns ``(t, steps, status)``; ``where`` receives ``(row, column)`` of a failure.
     The state is only committed after a step passed its checks.
     """
@@ -688,6 +695,7 @@ def advance(
     stop_fraction = settings[17]
     threads = max(1, int(settings[18]))
     curvature = settings[19] != 0.0
+    track = settings[20] != 0.0
     # the acceleration term of the CFL rate (cell_measures); none with a fixed step, whose
     # Courant number is then the plain wave rate times dt
     kacc = 0.0 if fixed_dt > 0.0 else 4.0 * g * cfl / min(dx, dy)
@@ -715,17 +723,18 @@ def advance(
         # once every thick cell moves slower than rest_speed (they cannot end a run
         # before): no cost while the flow runs
         watch = rest_speed >= 0.0 and acc[ACC_THICK_SPEED] < rest_speed
+        weight = (1.0 if order == 1 else 0.5) if track else 0.0
         out = _stage(
             state, stage1, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
             order, g, thr, theta, kind, params, False, order == 1, par, parts,
-            peaks, t, rho, arrival, curvature, kacc, watch,
+            peaks, t, rho, arrival, curvature, kacc, watch, weight, fluxes,
         )  # fmt: skip
         new = stage1
         if order == 2:
             out2 = _stage(
                 stage1, stage2, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
                 order, g, thr, theta, kind, params, True, True, par, parts,
-                peaks, t, rho, arrival, curvature, kacc, watch,
+                peaks, t, rho, arrival, curvature, kacc, watch, weight, fluxes,
             )  # fmt: skip
             out = 0.5 * (out + out2)
             new = stage2

@@ -758,6 +758,7 @@ def _mass_update(
     V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
     final, heun_final, Vb, c2, gx, gy, g, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, ra, rb,
     chunks, buffers, ADX, ADY, tarr, arrival, tk_r, new_r, kacc, cr_r, watch,
+    UX, UY, track, fluxes,
 ):  # fmt: skip
     """Pass 4: new volumes; films below the threshold keep their mass but no momentum.
 
@@ -777,6 +778,8 @@ def _mass_update(
     not a tuple: writes through a tuple unpacked inside a Numba parfor are lost.)
     The per-cell work is branch-free over unsigned columns (vectorised); the sums and
     the top speed's column are then taken in column order, as a plain loop would.
+    With ``track > 0`` the limited fluxes of the faces ahead of each cell (x and y) are
+    also added, times ``track · dt``, to ``fluxes`` (:func:`track_fluxes`).
     """
     for c in prange(chunks.size - 1):
         scratch = buffers[c][:4]
@@ -787,6 +790,9 @@ def _mass_update(
                 arg_r, mov_r, bad_r, ra, rb, scratch, ADX, ADY, tarr, arrival, tk_r, new_r,
                 kacc, cr_r, watch,
             )  # fmt: skip
+            if track > 0.0:
+                track_fluxes(j, lo[j], hi[j], track * dt, XM, YM, held, fac, ADX, ADY, UX, UY,
+                             fluxes)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -870,6 +876,44 @@ def _mass_row(
             if watch
             else 0.0
         )
+
+
+@njit(cache=True, error_model="numpy")
+def track_fluxes(j, la, lb, w, XM, YM, held, fac, ADX, ADY, UX, UY, fluxes):
+    """Add what crosses the faces ahead of row ``j``'s cells ``la <= i < lb`` in a stage.
+
+    ``fluxes`` = (x faces: volume, x and y momentum; y faces: the same), per unit face
+    length; ``w`` = the stage's weight times ``dt``. The volume is the limited mass
+    flux the mass pass applies (:func:`_limited_flux`, the same value both cells of a
+    face see), the momentum that volume times the donor's velocity ``UX, UY`` (the
+    stage's cell velocities: zero for films).
+    """
+    XV, XU, XW, YV, YU, YW = fluxes
+    NY = YM.shape[0] + 1
+    for i in range(la, lb):
+        a, k_here = held[j, i], fac[j, i]
+        f = XM[j, i]
+        if f != 0.0:
+            use, fk, _ = _limited_flux(f, k_here, fac[j, i + 1], a, held[j, i + 1], ADX[j, i],
+                                       1.0)  # fmt: skip
+            if use:
+                q = w * fk
+                d = i if fk > 0.0 else i + 1
+                XV[j, i] += q
+                XU[j, i] += q * UX[j, d]
+                XW[j, i] += q * UY[j, d]
+        if j + 1 >= NY:
+            continue
+        f = YM[j, i]
+        if f != 0.0:
+            use, fk, _ = _limited_flux(f, k_here, fac[j + 1, i], a, held[j + 1, i], ADY[j, i],
+                                       1.0)  # fmt: skip
+            if use:
+                q = w * fk
+                d = j if fk > 0.0 else j + 1
+                YV[j, i] += q
+                YU[j, i] += q * UX[d, i]
+                YW[j, i] += q * UY[d, i]
 
 
 @njit(cache=True, error_model="numpy")

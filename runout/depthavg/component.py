@@ -84,6 +84,7 @@ from landlab import Component, RasterModelGrid
 
 from runout.constants import GRAVITY
 from runout.depthavg import _driver as drv
+from runout.depthavg._exchange import ExchangeMixin
 from runout.depthavg._layout import PAD, build_geometry, build_layout
 from runout.depthavg._reconstruct import CLOSED, CORE
 from runout.depthavg._stage import PARAMETER_SLOTS
@@ -93,6 +94,7 @@ from runout.rheology import Rheology
 __all__ = ["DepthAveragedFlow"]
 
 _STEP_BUDGET = 256
+_VELOCITIES = ("flow__velocity_x", "flow__velocity_y")
 
 
 def _field_doc(units: str, doc: str, intent: str = "out", optional: bool = False) -> dict:
@@ -106,7 +108,7 @@ def _field_doc(units: str, doc: str, intent: str = "out", optional: bool = False
     }
 
 
-class DepthAveragedFlow(Component):
+class DepthAveragedFlow(ExchangeMixin, Component):
     """Depth-averaged flow of a debris flow or landslide over a landlab raster.
 
     Parameters
@@ -155,6 +157,9 @@ class DepthAveragedFlow(Component):
     curvature : bool
         Include the centripetal part of the bed-normal stress in the basal resistance
         (on by default; see the module docstring).
+    track_fluxes : bool
+        Count what crosses every face from the start, for :meth:`flux_through` (else
+        the counting starts at its first call).
 
     Examples
     --------
@@ -214,6 +219,7 @@ class DepthAveragedFlow(Component):
         max_dt: float = math.inf,
         threads: int | None = None,
         curvature: bool = True,
+        track_fluxes: bool = False,
     ) -> None:
         if not isinstance(grid, RasterModelGrid):
             raise TypeError(f"DepthAveragedFlow needs a landlab RasterModelGrid, got {type(grid)}")
@@ -333,9 +339,10 @@ class DepthAveragedFlow(Component):
             self._erodible = self._layout.to_internal(grid.at_node["erodible__thickness"])
         else:
             self._erodible = np.zeros(shape)
+        self._fluxes = self._flux_arrays(bool(track_fluxes))
         self._acc = np.zeros(drv.ACC_SIZE)
         self._where = np.zeros(2, dtype=np.int64)
-        self._balance = {"released": 0.0, "added": 0.0}
+        self._balance = {"released": 0.0, "added": 0.0, "exchanged": 0.0}
         self._read_fields(initial=True)
         self._write_fields()  # the whole map once; later writes cover what the flow touched
 
@@ -423,6 +430,18 @@ class DepthAveragedFlow(Component):
         else:
             self._balance["added"] += volume - old
         self._energy_budget = self._energy()
+        self._refresh_active()
+        self._written = grid.at_node["flow__thickness"].copy()
+        self._written_velocity = (
+            grid.at_node["flow__velocity_x"].copy(),
+            grid.at_node["flow__velocity_y"].copy(),
+        )
+
+    def _refresh_active(self) -> None:
+        """Active set, CFL rate and peaks from the whole state (a full-map scan)."""
+        grid = self._grid
+        lay = self._layout
+        V, PX, PY = self._state
         lo, hi, ra, rb, bounds = self._active
         lo[:] = PAD
         hi[:] = lay.shape[1] - PAD
@@ -468,7 +487,6 @@ class DepthAveragedFlow(Component):
             pmax,
             tarr,
         )
-        self._written = grid.at_node["flow__thickness"].copy()
 
     def _energy(self) -> float:
         """Bound (per unit density, m⁵/s²) on the kinetic energy the material can reach.
@@ -546,14 +564,25 @@ class DepthAveragedFlow(Component):
             z[~keep] = geo.z[win][~keep]
         written = self._written.reshape(shape)
         written[nodes] = at["flow__thickness"].reshape(shape)[nodes]
+        for copy, name in zip(self._written_velocity, _VELOCITIES, strict=True):
+            copy.reshape(shape)[nodes] = at[name].reshape(shape)[nodes]
 
     def _sync_in(self) -> None:
         # the thickness on the grid is finite after every write, so a plain comparison
-        # finds any change the user made (NaN included)
-        if not np.array_equal(self._grid.at_node["flow__thickness"], self._written):
-            closed = np.asarray(self._grid.status_at_node) == self._grid.BC_NODE_IS_CLOSED
-            self._check_thickness(self._grid.at_node["flow__thickness"], closed)
-            self._read_fields()
+        # finds any change the user made (NaN included); an edited velocity alone is
+        # honoured too (the momentum is re-read from the fields)
+        at = self._grid.at_node
+        edited = not np.array_equal(at["flow__thickness"], self._written)
+        for copy, name in zip(self._written_velocity, _VELOCITIES, strict=True):
+            edited = edited or not np.array_equal(at[name], copy, equal_nan=True)
+        if not edited:
+            return
+        closed = np.asarray(self._grid.status_at_node) == self._grid.BC_NODE_IS_CLOSED
+        for name in ("flow__velocity_x", "flow__velocity_y"):
+            if not np.all(np.isfinite(at[name][~closed])):
+                raise ValueError(f"{name} has non-finite values at nodes that are not closed")
+        self._check_thickness(at["flow__thickness"], closed)
+        self._read_fields()
 
     # -- sources -------------------------------------------------------------------------
     def add_inflow(self, nodes: Sequence[int], times: Sequence[float], discharges: Sequence[float]):
@@ -751,6 +780,7 @@ class DepthAveragedFlow(Component):
                 self.stop_energy_fraction,
                 0.0,  # threads, set below
                 1.0 if self.curvature else 0.0,
+                1.0 if self._tracking else 0.0,
             ]
         )
         previous = numba.get_num_threads()
@@ -780,6 +810,7 @@ class DepthAveragedFlow(Component):
                     _STEP_BUDGET,
                     self._acc,
                     self._where,
+                    self._fluxes,
                 )
                 self._time = float(t)
                 self._steps += int(steps)
@@ -849,23 +880,31 @@ class DepthAveragedFlow(Component):
         return float(v[core & (speed > self.rest_speed)].sum()) * self._grid.dx * self._grid.dy
 
     def mass_balance(self) -> dict[str, float]:
-        """Volumes (m³): released, added, inflow, outflow, entrained, in_domain, imbalance.
+        """Volumes (m³): released, added, exchanged, inflow, outflow, entrained, in_domain,
+        imbalance.
 
-        ``imbalance = in_domain − (released + added + inflow + entrained − outflow)``,
-        at round-off for a correct run; ``added`` is material put on the grid between
-        calls by editing ``flow__thickness``.
+        ``imbalance = in_domain − (released + added + exchanged + inflow + entrained −
+        outflow)``, at round-off for a correct run; ``added`` is material put on the grid
+        between calls by editing ``flow__thickness``, ``exchanged`` the net volume of
+        :meth:`add_material` and :meth:`remove_material`.
         """
         acc = self._acc
         b = {
             "released": self._balance["released"],
             "added": self._balance["added"],
+            "exchanged": self._balance["exchanged"],
             "inflow": float(acc[drv.ACC_INFLOW]),
             "outflow": float(acc[drv.ACC_OUTFLOW]),
             "entrained": float(acc[drv.ACC_ENTRAINED]),
             "in_domain": self.total_volume(),
         }
         b["imbalance"] = b["in_domain"] - (
-            b["released"] + b["added"] + b["inflow"] + b["entrained"] - b["outflow"]
+            b["released"]
+            + b["added"]
+            + b["exchanged"]
+            + b["inflow"]
+            + b["entrained"]
+            - b["outflow"]
         )
         return b
 
