@@ -14,18 +14,18 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from runout.depthavg._mass import (
+    mass_update,
+    mass_update_serial,
+    outflow_factors,
+    outflow_factors_serial,
+)
+from runout.depthavg._measures import bed_speed, measure_row, record_peak
 from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN, bed_at_face
 from runout.depthavg._stage import (
     BUFFER_ROWS,
-    bed_speed,
-    mass_update,
-    mass_update_serial,
-    measure_row,
-    outflow_factors,
-    outflow_factors_serial,
     prepare,
     prepare_serial,
-    record_peak,
     split_rows,
     sweep,
     sweep_serial,
@@ -301,7 +301,7 @@ def measure(state, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, 
             parallel=True):  # fmt: skip
     """Per row: CFL rate, kinetic energy, max speed (and column), moving cells, first NaN,
     and for the rest test the top speed of thick cells and the cells newly reached
-    (:func:`~runout.depthavg._stage.measure_row`)."""
+    (:func:`~runout.depthavg._measures.measure_row`)."""
     V, PX, PY = state
     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, _ = rows
     if parallel:
@@ -569,7 +569,7 @@ def _stage(
     """One stage ``dst = src + dt L(src)`` with friction; returns the volume to open boundaries.
 
     With ``track > 0`` what crosses each face is added to ``fluxes`` with that weight
-    (1 at first order, 1/2 per Heun stage): see :func:`runout.depthavg._stage.track_fluxes`.
+    (1 at first order, 1/2 per Heun stage): see :func:`runout.depthavg._mass.track_fluxes`.
 
     ``base`` is the state at the start of the step (used by the final Heun stage). The
     ``final`` stage of a step measures the new state into ``rows`` and the occupied

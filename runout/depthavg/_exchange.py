@@ -23,8 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from runout.constants import GRAVITY
 from runout.depthavg._layout import PAD, build_geometry, build_layout
+from runout.depthavg._measures import cell_measures
 from runout.depthavg._reconstruct import CORE
-from runout.depthavg._stage import cell_measures
 
 __all__ = ["ExchangeMixin"]
 

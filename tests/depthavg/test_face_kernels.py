@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 
+from runout.depthavg._faces import _row_faces, face_values, interior_face
 from runout.depthavg._reconstruct import CLOSED, CORE, OPEN, cell_slopes
 from runout.depthavg._riemann import hll_flux
-from runout.depthavg._stage import _row_faces, face_values, interior_face
 
 G = 9.81
 THR = 1e-4
