@@ -197,8 +197,6 @@ def _open(path: str):
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    import matplotlib.pyplot as plt
-
     from runout.scene.maps import plot_map, plot_section
 
     ds = _open(args.result)
@@ -210,14 +208,13 @@ def _cmd_plot(args: argparse.Namespace) -> int:
             if args.profile is not None:
                 start, end = args.profile
                 out = Path(args.output or result.with_name(f"{result.stem}_section.png"))
-                fig = plot_section(ds, start, end, time=args.time, path=out)
+                plot_section(ds, start, end, time=args.time, path=out)
             else:
                 out = Path(args.output or result.with_name(f"{result.stem}_{args.field}.png"))
-                fig = plot_map(ds, args.field, time=args.time, path=out)
+                plot_map(ds, args.field, time=args.time, path=out)
         except (KeyError, ValueError) as exc:
             _error(exc.args[0] if exc.args else str(exc))
             return EXIT_BAD_INPUT
-    plt.close(fig)
     print(f"wrote {out.resolve()}")
     return 0
 
@@ -282,7 +279,6 @@ def _cmd_examples(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    import matplotlib.pyplot as plt
     import numpy as np
 
     from runout.rheology import plot_profiles
@@ -306,17 +302,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             ("flow__pressure_max", "peak_pressure"),
             ("deposit__thickness", "deposit"),
         ):
-            fig = plot_map(ds, field, path=out / f"{name}.png")
-            plt.close(fig)
+            plot_map(ds, field, path=out / f"{name}.png")
             written.append(out / f"{name}.png")
         release = np.nan_to_num(ds["release__thickness"].values) > 0.0
         y = ds["y"].values
         y_axis = float(y[np.nonzero(release)[0]].mean()) if release.any() else float(y.mean())
         x = ds["x"].values
-        fig = plot_section(
-            ds, (float(x[0]), y_axis), (float(x[-1]), y_axis), path=out / "section.png"
-        )
-        plt.close(fig)
+        plot_section(ds, (float(x[0]), y_axis), (float(x[-1]), y_axis), path=out / "section.png")
         written.append(out / "section.png")
         written += export_rasters(ds, out, fmt="asc", stem="")
     figure = plot_profiles(demo_models(), depth=2.0, slope=15.0, path=out / "rheology_profiles.png")

@@ -23,13 +23,19 @@ def speed_accuracy_chart(
         Chart title.
     error_label : str
         Label of the error axis.
+
+    Returns
+    -------
+    Path
+        The file written. The chart is drawn on its own
+        :class:`~matplotlib.figure.Figure`, without pyplot: the caller's matplotlib
+        backend is left as it is.
     """
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 5), constrained_layout=True)
+    # a Figure without pyplot: the caller's backend and pyplot's figures are left alone
+    fig = Figure(figsize=(7, 5), layout="constrained")
+    ax = fig.subplots()
     series: dict[str, list[dict]] = {}
     for row in rows:
         if "series" in row:
@@ -51,5 +57,4 @@ def speed_accuracy_chart(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path

@@ -74,16 +74,15 @@ def plot_profiles(
     Path
         The file written.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     if not models:
         raise ValueError("plot_profiles needs at least one model")
     path = Path(path)
     eta = np.linspace(0.0, 1.0, samples)
-    fig, (ax_u, ax_t) = plt.subplots(1, 2, figsize=(13, 5.5), constrained_layout=True)
+    # a Figure without pyplot: the caller's backend and pyplot's figures are left alone
+    fig = Figure(figsize=(13, 5.5), layout="constrained")
+    ax_u, ax_t = fig.subplots(1, 2)
     steady: dict[str, float] = {}
     for model in models:
         try:
@@ -122,5 +121,4 @@ def plot_profiles(
         ax_t.set_ylim(0.0, 3.0 * drive / 1e3)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)
-    plt.close(fig)
     return path

@@ -8,6 +8,10 @@ terrain, the peak flow surface and the deposit between two points.
 
 Result files store rows south first; here they are flipped once, before shading and
 drawing, so row 0 of every image is the north edge.
+
+The figures are :class:`matplotlib.figure.Figure` objects made without pyplot, so
+drawing a map never changes the caller's matplotlib backend nor leaves figures open in
+pyplot; show one in a notebook by returning it, or save it with ``path=``.
 """
 
 from __future__ import annotations
@@ -128,11 +132,9 @@ def plot_map(
     Returns
     -------
     matplotlib.figure.Figure
+        Made without pyplot (the caller's backend is left as it is).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
     from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
     ds = _dataset(result)
@@ -159,7 +161,8 @@ def plot_map(
     width, height = extent[1] - extent[0], extent[3] - extent[2]
     thin = z.shape[0] <= 3
     aspect = 0.25 if thin else min(max(height / width, 0.3), 2.5)
-    fig, ax = plt.subplots(figsize=(9.0, 1.6 + 7.0 * aspect), constrained_layout=True)
+    fig = Figure(figsize=(9.0, 1.6 + 7.0 * aspect), layout="constrained")
+    ax = fig.subplots()
     # north up: flip the south-first rows once, before shading (LightSource takes row 0 as
     # the north edge, so the light comes from the north-west) and for the images
     ax.imshow(
@@ -292,11 +295,9 @@ def plot_section(
     Returns
     -------
     matplotlib.figure.Figure
+        Made without pyplot (the caller's backend is left as it is).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     ds = _dataset(result)
     dx, dy = _spacing(ds)
@@ -327,9 +328,8 @@ def plot_section(
         snap = ds["flow__thickness"].sel(time=time, method="nearest")
         label = f"flow at t = {float(snap['time']):.1f} s"
         curves[label] = _sampler(ds, np.nan_to_num(snap.values))(points) * secant
-    fig, (top, bottom) = plt.subplots(
-        2, 1, figsize=(10, 6.5), sharex=True, height_ratios=(2, 1), constrained_layout=True
-    )
+    fig = Figure(figsize=(10, 6.5), layout="constrained")
+    top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=(2, 1))
     base = np.nanmin(zs) - 0.05 * (np.nanmax(zs) - np.nanmin(zs) + 1.0)
     top.fill_between(s, base, zs, color="0.8", label="terrain")
     top.plot(s, zs, color="0.3", lw=1.0)

@@ -431,11 +431,8 @@ def _write_extras(prepared: PreparedRun) -> list[Path]:
         written += export_rasters(
             ds, prepared.output.parent, out.rasters, fmt=out.raster_format, stem=stem
         )
-        import matplotlib.pyplot as plt
-
         for name in out.maps:
-            fig = plot_map(ds, name, path=prepared.output.parent / f"{stem}{name}.png")
-            plt.close(fig)
+            plot_map(ds, name, path=prepared.output.parent / f"{stem}{name}.png")
             written.append(prepared.output.parent / f"{stem}{name}.png")
     return written
 
