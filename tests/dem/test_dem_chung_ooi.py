@@ -25,7 +25,9 @@ import math
 
 import numpy as np
 import pytest
-from dem_helpers import (
+
+from runout.dem import HertzMindlin, LinearSpringDashpot
+from tests.dem.dem_helpers import (
     hertz_contact_time,
     pair_overlap,
     run_impact,
@@ -33,8 +35,6 @@ from dem_helpers import (
     two_spheres,
     wall_overlap,
 )
-
-from runout.dem import HertzMindlin, LinearSpringDashpot
 
 TOL = 0.01
 

@@ -15,15 +15,6 @@ import math
 
 import numpy as np
 import pytest
-from dem_helpers import (
-    hertz_contact_time,
-    linear_contact_time,
-    pair_overlap,
-    run_impact,
-    sphere_on_wall,
-    two_spheres,
-    wall_overlap,
-)
 
 from runout.dem import (
     HertzMindlin,
@@ -31,6 +22,15 @@ from runout.dem import (
     restitution_from_damping_ratio,
     tsuji_alpha,
     tsuji_restitution,
+)
+from tests.dem.dem_helpers import (
+    hertz_contact_time,
+    linear_contact_time,
+    pair_overlap,
+    run_impact,
+    sphere_on_wall,
+    two_spheres,
+    wall_overlap,
 )
 
 TOL = 0.01

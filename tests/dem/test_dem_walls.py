@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from dem_helpers import run_impact
 
 from runout.dem import (
     BedProfile,
@@ -18,6 +17,7 @@ from runout.dem import (
     Simulation,
 )
 from runout.dem.walls import wall_contacts
+from tests.dem.dem_helpers import run_impact
 
 R = 0.05
 MAT = LinearSpringDashpot(normal_stiffness=1e5, damping_ratio=0.2, friction=0.4)
