@@ -71,16 +71,6 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
         _default_showwarning(message, category, filename, lineno, file, line)
 
 
-def _scene_file(text: str) -> tuple[Path, bool]:
-    """A scene argument: a file, or the name of a shipped example. Returns (path, shipped)."""
-    path = Path(text)
-    if path.is_file() or path.suffix == ".toml":
-        return path, False
-    from runout.scene.examples import example_path
-
-    return example_path(text), True
-
-
 def _describe(prepared) -> str:
     grid = prepared.terrain.grid
     release = prepared.release
@@ -112,22 +102,21 @@ def _describe(prepared) -> str:
 
 
 def _run_scene(
-    path: Path,
+    scene: str | Path,
     output: str | None,
     overrides: Sequence[str],
     progress: bool | None,
-    output_dir_default: Path | None = None,
 ):
-    """Prepare, run and summarise a scene; returns (exit code, prepared or None)."""
+    """Prepare, run and summarise a scene (a file or an example's name).
+
+    Returns (exit code, prepared or None).
+    """
     from runout.scene import SceneError
     from runout.scene.runner import prepare, run_prepared
     from runout.scene.summary import format_summary
 
-    if output is None and output_dir_default is not None:
-        stem = path.stem
-        output = str(output_dir_default / f"{stem}.nc")
     try:
-        prepared = prepare(path, output=output, overrides=overrides)
+        prepared = prepare(scene, output=output, overrides=overrides)
     except SceneError as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT, None
@@ -159,18 +148,7 @@ def _overrides(args) -> list[str]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    try:
-        path, shipped = _scene_file(args.scene)
-    except KeyError as exc:
-        _error(f"{args.scene}: no such scene file, and {exc.args[0]}")
-        return EXIT_BAD_INPUT
-    code, _ = _run_scene(
-        path,
-        args.output,
-        _overrides(args),
-        args.progress,
-        output_dir_default=Path.cwd() if shipped else None,
-    )
+    code, _ = _run_scene(args.scene, args.output, _overrides(args), args.progress)
     return code
 
 
@@ -356,15 +334,16 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser(
         "run",
         help="run a scene file",
-        description="Run a scene (a TOML "
-        "file, or the name of a shipped example) and write its result file.",
+        description="Run a scene (a TOML file, or the name of a shipped example; a file "
+        "of that name takes precedence) and write its result file.",
     )
     run.add_argument("scene", metavar="SCENE", help="scene file (.toml) or example name")
     run.add_argument(
         "-o",
         "--output",
         metavar="OUT.nc",
-        help="result file (default: [output] path, else SCENE.nc next to the scene)",
+        help="result file (default: [output] path, else NAME.nc next to the scene, or in "
+        "the current folder for a shipped example)",
     )
     _add_run_options(run)
     run.set_defaults(func=_cmd_run)

@@ -30,7 +30,7 @@ from runout.scene.schema import Scene, load_scene, parse_scene
 from runout.scene.summary import RunSummary, summarize
 from runout.scene.terrain import Terrain, apply_boundaries, load_terrain
 
-__all__ = ["PreparedRun", "prepare", "resolve_scene", "run", "run_prepared"]
+__all__ = ["PreparedRun", "default_output", "prepare", "resolve_scene", "run", "run_prepared"]
 
 
 def _solver():
@@ -43,7 +43,25 @@ def _solver():
 def resolve_scene(
     scene: Scene | str | Path | Mapping[str, Any], overrides: Sequence[str] = ()
 ) -> Scene:
-    """A :class:`Scene` from a scene, the path of a scene file, or a dict of tables."""
+    """A :class:`Scene` from a scene, a scene file or shipped example's name, or a dict.
+
+    Parameters
+    ----------
+    scene : Scene, str, Path or dict
+        A scene; the path of a scene file, or the name of a shipped example (``"demo"``;
+        a file of that name takes precedence); or a dict of its tables.
+    overrides : sequence of str
+        ``"section.key=value"`` settings over a scene file or dict.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    SceneError
+        For a scene file that is missing (and no example) or invalid.
+    """
     if isinstance(scene, Scene):
         if overrides:
             raise TypeError("overrides apply to scene files and dicts; use dataclasses.replace")
@@ -84,15 +102,27 @@ class PreparedRun:
     notes: list[str] = field(default_factory=list)
 
 
-def _output_path(scene: Scene, output: str | Path | None) -> Path:
-    if output is not None:
-        path = Path(output)
-    elif scene.output.path is not None:
-        path = scene.output.path
-    elif scene.source is not None:
+def default_output(scene: Scene) -> Path:
+    """The result file of a run that is not given one (``-o`` / ``output=``).
+
+    ``[output] path``, else ``<scene name>.nc`` next to the scene file (in the current
+    folder for a scene without a file, and for a shipped example, whose folder is part of
+    the installed package).
+    """
+    from runout.scene.examples import is_example
+
+    shipped = scene.source is not None and is_example(scene.source)
+    if scene.output.path is not None:
+        path = Path.cwd() / scene.output.path.name if shipped else scene.output.path
+    elif scene.source is not None and not shipped:
         path = scene.source.parent / f"{scene.name}.nc"
     else:
         path = Path.cwd() / f"{scene.name}.nc"
+    return path
+
+
+def _output_path(scene: Scene, output: str | Path | None) -> Path:
+    path = Path(output) if output is not None else default_output(scene)
     if path.suffix.lower() != ".nc":
         raise SceneError(
             f"output {path}: expected a netCDF file name ending in .nc",
@@ -114,6 +144,19 @@ def prepare(
     overrides: Sequence[str] = (),
 ) -> PreparedRun:
     """Check a scene and set up its grid, without running anything.
+
+    Parameters
+    ----------
+    scene : Scene, str, Path or dict
+        As for :func:`run`: a scene, a scene file, a shipped example's name, or a dict.
+    output : str or Path, optional
+        The result file; default :func:`default_output`.
+    overrides : sequence of str
+        ``"section.key=value"`` settings over a scene file or dict.
+
+    Returns
+    -------
+    PreparedRun
 
     Raises
     ------
@@ -450,10 +493,13 @@ def run(
     Parameters
     ----------
     scene : Scene, str, Path or dict
-        A scene, the path of a scene file (TOML), or a dict of its tables.
+        A scene, the path of a scene file (TOML), the name of a shipped example
+        (``"demo"``, see ``runout examples``; a file of that name takes precedence), or a
+        dict of its tables.
     output : str or Path, optional
         The result file; default ``[output] path``, else ``<scene name>.nc`` next to the
-        scene file (or in the current folder for a scene without a file).
+        scene file (in the current folder for a scene without a file or a shipped
+        example; see :func:`default_output`).
     overrides : sequence of str
         ``"section.key=value"`` settings over a scene file or dict.
     progress : bool, optional

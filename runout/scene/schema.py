@@ -307,7 +307,9 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
     Parameters
     ----------
     path : str or Path
-        The TOML file. Relative paths inside it are relative to its folder.
+        The TOML file, or the name of a shipped example (``"demo"``; ``runout examples``
+        lists them). A file of that name, if there is one, takes precedence. Relative
+        paths inside the file are relative to its folder.
     overrides : sequence of str
         ``"section.key=value"`` settings applied over the file (TOML-typed values);
         paths they give are relative to the scene file too.
@@ -319,9 +321,15 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
     Raises
     ------
     SceneError
-        If the file is missing, is not TOML, or any key is wrong.
+        If the file is missing (and the name is no example), is not TOML, or any key
+        is wrong.
     """
-    path = Path(path)
+    from runout.scene.examples import scene_path
+
+    try:
+        path = scene_path(path)
+    except KeyError as exc:
+        raise SceneError(f"no such scene file, and {exc.args[0]}", source=str(path)) from None
     if not path.is_file():
         raise SceneError("scene file not found", source=str(path))
     text = path.read_text(encoding="utf-8")
