@@ -343,7 +343,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--output",
         metavar="OUT.nc",
         help="result file (default: [output] path, else NAME.nc next to the scene, or in "
-        "the current folder for a shipped example)",
+        "the current folder for a shipped example; a run on coarsened terrain, e.g. "
+        "--set terrain.coarsen=4, writes NAME_coarsen4.nc instead, so that it never "
+        "overwrites the full-resolution result)",
     )
     _add_run_options(run)
     run.set_defaults(func=_cmd_run)

@@ -151,7 +151,8 @@ def test_run_from_a_scene_file_with_overrides(tmp_path, capsys):
         )
         == 0
     )
-    with xr.open_dataset(tmp_path / "check_dam.nc") as ds:  # default: next to the scene
+    # default: next to the scene, named for the coarsened terrain
+    with xr.open_dataset(tmp_path / "check_dam_coarsen4.nc") as ds:
         assert ds.attrs["rheology_friction_coefficient"] == 0.2
         assert "--set rheology.friction_coefficient=0.2" in ds.attrs["history"]
 

@@ -107,7 +107,9 @@ def default_output(scene: Scene) -> Path:
 
     ``[output] path``, else ``<scene name>.nc`` next to the scene file (in the current
     folder for a scene without a file, and for a shipped example, whose folder is part of
-    the installed package).
+    the installed package). A run on coarsened terrain (``[terrain] coarsen = n > 1``,
+    e.g. ``--set terrain.coarsen=4``) gets ``_coarsen<n>`` appended to the file's stem,
+    so that a quick look never overwrites the full-resolution result of the same scene.
     """
     from runout.scene.examples import is_example
 
@@ -118,6 +120,9 @@ def default_output(scene: Scene) -> Path:
         path = scene.source.parent / f"{scene.name}.nc"
     else:
         path = Path.cwd() / f"{scene.name}.nc"
+    factor = scene.terrain.coarsen
+    if factor > 1:
+        path = path.with_name(f"{path.stem}_coarsen{factor}{path.suffix}")
     return path
 
 
@@ -499,7 +504,8 @@ def run(
     output : str or Path, optional
         The result file; default ``[output] path``, else ``<scene name>.nc`` next to the
         scene file (in the current folder for a scene without a file or a shipped
-        example; see :func:`default_output`).
+        example); with ``_coarsen<n>`` appended to the stem for a run on coarsened
+        terrain (see :func:`default_output`).
     overrides : sequence of str
         ``"section.key=value"`` settings over a scene file or dict.
     progress : bool, optional
