@@ -209,7 +209,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from runout.scene.export import EXPORTABLE, export_rasters
+    from runout.scene.export import EXPORTABLE, check_fields, export_rasters
 
     ds = _open(args.result)
     if ds is None:
@@ -217,9 +217,10 @@ def _cmd_export(args: argparse.Namespace) -> int:
     result = Path(args.result)
     fields = args.fields or list(EXPORTABLE[:5])
     with ds:
-        missing = [f for f in fields if f not in ds]
-        if missing:
-            _error(f"no field {missing[0]!r} in {result}; exportable: {', '.join(EXPORTABLE)}")
+        try:
+            check_fields(ds, fields)
+        except ValueError as exc:
+            _error(f"{result}: {exc}")
             return EXIT_BAD_INPUT
         try:
             written = export_rasters(
@@ -389,7 +390,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--fields",
         nargs="+",
         metavar="FIELD",
-        help="fields to export (default: the peak fields and the deposit)",
+        help="fields to export: fields without a time dimension, e.g. flow__thickness_max, "
+        "topographic__elevation (default: the peak fields and the deposit)",
     )
     export.set_defaults(func=_cmd_export)
 

@@ -231,7 +231,24 @@ def test_export(runs, tmp_path, fmt, capsys):
             "deposit__thickness",
         )
     )
+    capsys.readouterr()
     assert main(["export", str(path), "--fields", "flow__depth"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("runout: error: ") and "no field 'flow__depth'" in err
+
+
+def test_export_of_a_snapshot_field_is_a_clear_error(runs, tmp_path, capsys):
+    _, path = runs["dem_file"]
+    code = main(["export", str(path), "-o", str(tmp_path), "--fields", "flow__thickness"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("runout: error: ") and "Traceback" not in err
+    assert "cannot export 'flow__thickness' (time, y, x)" in err
+    assert "snapshot field" in err
+    listed = err.partition("the fields that can be exported are: ")[2].strip().split(", ")
+    assert {"flow__thickness_max", "deposit__thickness", "topographic__elevation"} <= set(listed)
+    assert "flow__thickness" not in listed
+    assert list(tmp_path.iterdir()) == []  # nothing written
 
 
 def test_demo_writes_its_outputs(tmp_path, capsys):

@@ -9,7 +9,7 @@ import numpy as np
 
 from runout.scene.raster import Raster, write_raster
 
-__all__ = ["EXPORTABLE", "export_rasters", "field_raster"]
+__all__ = ["EXPORTABLE", "check_fields", "export_rasters", "exportable_fields", "field_raster"]
 
 EXPORTABLE = (
     "flow__thickness_max",
@@ -19,6 +19,35 @@ EXPORTABLE = (
     "deposit__thickness",
     "topographic__elevation",
 )
+
+
+def exportable_fields(ds) -> list[str]:
+    """The fields of a result that export as rasters: those without a time dimension."""
+    return [str(name) for name, var in ds.data_vars.items() if var.dims == ("y", "x")]
+
+
+def check_fields(ds, fields: Sequence[str]) -> None:
+    """Check that every name in ``fields`` is a field of ``ds`` that exports as a raster.
+
+    Raises
+    ------
+    ValueError
+        Naming the first field that cannot be exported, why, and the fields that can.
+    """
+    can = exportable_fields(ds)
+    for name in fields:
+        if name in can:
+            continue
+        listed = f"the fields that can be exported are: {', '.join(can)}"
+        if name not in ds:
+            raise ValueError(f"no field {name!r} in the result; {listed}")
+        dims = ", ".join(map(str, ds[name].dims))
+        why = (
+            "it is a snapshot field, one map per output time"
+            if "time" in ds[name].dims and ds[name].dims[-2:] == ("y", "x")
+            else "it is not a map of the grid"
+        )
+        raise ValueError(f"cannot export {name!r} ({dims}) as a raster: {why}; {listed}")
 
 
 def field_raster(ds, field: str) -> Raster:
@@ -51,7 +80,8 @@ def export_rasters(
     folder : str or Path
         Where to write (created if needed).
     fields : sequence of str
-        Fields without a time dimension (default: the peak fields and the deposit).
+        Fields without a time dimension (default: the peak fields and the deposit;
+        :func:`exportable_fields` lists those of a result).
     fmt : {"asc", "tif"}
         ESRI ASCII, or GeoTIFF (needs rasterio: ``pip install 'runout[geo]'``).
     stem : str
@@ -61,13 +91,17 @@ def export_rasters(
     -------
     list of Path
         The files written.
+
+    Raises
+    ------
+    ValueError
+        For an unknown format, or a field that the result does not have or that has a
+        time dimension (the message lists the fields that can be exported); nothing is
+        written then.
     """
     if fmt not in ("asc", "tif"):
         raise ValueError(f"fmt must be 'asc' or 'tif', got {fmt!r}")
+    check_fields(ds, fields)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    return [
-        write_raster(folder / f"{stem}{name}.{fmt}", field_raster(ds, name))
-        for name in fields
-        if name in ds
-    ]
+    return [write_raster(folder / f"{stem}{name}.{fmt}", field_raster(ds, name)) for name in fields]
