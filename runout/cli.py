@@ -14,7 +14,9 @@
     a debris flow down a channel onto a fan, its maps, and the rheology figure.
 
 Exit status: 0 on success, 2 for a scene or file that cannot be used, 3 when the
-solver goes unstable, 130 when interrupted.
+solver goes unstable, 130 when interrupted (Ctrl-C), 143 when terminated (SIGTERM); an
+interrupted or terminated run leaves its result file closed, with the status
+``interrupted: ...`` and every snapshot written until then.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from runout._version import __version__
 EXIT_BAD_INPUT = 2
 EXIT_UNSTABLE = 3
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143  # 128 + SIGTERM, as a shell reports a process ended by it
 
 
 def demo_models():
@@ -132,11 +135,12 @@ def _run_scene(
             file=sys.stderr,
         )
         return EXIT_UNSTABLE, prepared
-    except KeyboardInterrupt:
-        print(
-            f"\ninterrupted; {prepared.output} holds the snapshots written so far", file=sys.stderr
-        )
-        return EXIT_INTERRUPTED, prepared
+    except KeyboardInterrupt as exc:
+        from runout.scene.errors import Terminated
+
+        what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
+        print(f"\n{what}; {prepared.output} holds the snapshots written so far", file=sys.stderr)
+        return (EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED), prepared
     print()
     print(format_summary(summary))
     print(f"\nresult: {prepared.output}")

@@ -9,7 +9,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SceneError", "SceneWarning", "Table"]
+__all__ = ["SceneError", "SceneWarning", "Table", "Terminated"]
 
 
 class SceneError(ValueError):
@@ -35,6 +35,16 @@ class SceneError(ValueError):
         self.key = key
         self.value = value
         self.source = source
+
+
+class Terminated(KeyboardInterrupt):
+    """A run stopped by SIGTERM, handled like Ctrl-C (SIGINT).
+
+    Raised by :func:`runout.run` (and ``runout run``) when the process receives SIGTERM
+    during a run and no other SIGTERM handler was installed: the result file is closed
+    with ``status = "interrupted: ..."`` and keeps every snapshot written so far. A
+    subclass of :class:`KeyboardInterrupt`, so ``except KeyboardInterrupt`` catches both.
+    """
 
 
 def _show(value: Any) -> str:

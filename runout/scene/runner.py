@@ -9,9 +9,12 @@ depth-averaged solver, streaming snapshots to the result file
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import signal
 import sys
+import threading
 import time as _time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -23,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from runout._version import __version__
-from runout.scene.errors import SceneError, SceneWarning
+from runout.scene.errors import SceneError, SceneWarning, Terminated
 from runout.scene.raster import RasterError, read_raster
 from runout.scene.release import Release, build_release
 from runout.scene.schema import Scene, load_scene, parse_scene
@@ -307,6 +310,33 @@ class _Progress:
         self.bar.close()
 
 
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """While a run goes, SIGTERM raises :class:`Terminated`, as SIGINT raises KeyboardInterrupt.
+
+    So a run killed by a scheduler or ``kill`` closes its result file like an interrupted
+    one instead of leaving ``status = "running"``. Only where the default action (end the
+    process at once) would apply: in the main thread, with no handler of the caller's.
+    """
+    sigterm = getattr(signal, "SIGTERM", None)
+    if (
+        sigterm is None
+        or threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(sigterm) is not signal.SIG_DFL
+    ):
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Terminated("terminated by SIGTERM")
+
+    signal.signal(sigterm, handler)
+    try:
+        yield
+    finally:
+        signal.signal(sigterm, signal.SIG_DFL)
+
+
 def _steps(flow) -> int | None:
     for name in ("steps", "step_count", "n_steps", "number_of_steps"):
         value = getattr(flow, name, None)
@@ -336,6 +366,15 @@ def run_prepared(
     Returns
     -------
     RunSummary
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C (SIGINT), or as :class:`~runout.scene.errors.Terminated` on SIGTERM
+        (when the caller has no SIGTERM handler of its own): the result file is closed
+        with ``status = "interrupted: ..."`` and keeps every snapshot written so far.
+    runout.depthavg.InstabilityError
+        If the solver blows up; the file keeps what was written until then.
     """
     from runout.scene.results import ResultWriter
 
@@ -397,7 +436,7 @@ def run_prepared(
 
     status = "complete"
     try:
-        with writer:
+        with _sigterm_as_interrupt(), writer:
             try:
                 reached = flow.run_until(
                     run.end_time,
@@ -525,6 +564,9 @@ def run(
         Before any computation, for a scene that cannot run.
     runout.depthavg.InstabilityError
         If the solver blows up; the file keeps what was written until then.
+    KeyboardInterrupt
+        On Ctrl-C, or as :class:`~runout.scene.errors.Terminated` on SIGTERM: the file is
+        closed with ``status = "interrupted: ..."`` and keeps the snapshots written.
     """
     from runout.scene.results import open_result
 
