@@ -94,7 +94,7 @@ def test_cli_run_closes_its_file_on_sigterm(tmp_path):
         ],
         cwd=tmp_path,
         env=_env(),
-        stdout=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
     )
@@ -107,8 +107,8 @@ def test_cli_run_closes_its_file_on_sigterm(tmp_path):
 
     _wait_for(lambda: simulated() >= 2.0, proc)  # snapshots at 0, 0.5, ..., 2 s at least
     proc.send_signal(signal.SIGTERM)
-    proc.communicate(timeout=60)
-    err.join(timeout=5)
+    proc.wait(timeout=60)
+    err.join(timeout=10)
     assert proc.returncode == 143, err.text[-2000:]
     assert f"terminated (SIGTERM); {out} holds the snapshots written so far" in err.text
     assert "Traceback" not in err.text
@@ -135,41 +135,48 @@ DRIVER = textwrap.dedent(
 def test_api_run_closes_its_file_on_sigterm(tmp_path):
     out = tmp_path / "long.nc"
     (tmp_path / "driver.py").write_text(DRIVER)
-    proc = subprocess.Popen(
-        [sys.executable, str(tmp_path / "driver.py"), str(out), *LONG],
-        cwd=tmp_path,
-        env=_env(),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    reader = _Reader(proc.stdout)
-    reader.start()
-    _wait_for(lambda: reader.text.count("snapshot ") >= 4, proc)
-    seen = reader.text.count("snapshot ")
-    proc.send_signal(signal.SIGTERM)
-    _, stderr = proc.communicate(timeout=60)
-    reader.join(timeout=5)
-    assert proc.returncode == 143, stderr[-2000:]
+    with open(tmp_path / "stderr.txt", "w") as stderr:
+        proc = subprocess.Popen(
+            [sys.executable, str(tmp_path / "driver.py"), str(out), *LONG],
+            cwd=tmp_path,
+            env=_env(),
+            stdout=subprocess.PIPE,
+            stderr=stderr,
+            text=True,
+        )
+        reader = _Reader(proc.stdout)
+        reader.start()
+        _wait_for(lambda: reader.text.count("snapshot ") >= 4, proc)
+        seen = reader.text.count("snapshot ")
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=60)
+        reader.join(timeout=10)
+    assert proc.returncode == 143, (tmp_path / "stderr.txt").read_text()[-2000:]
     assert "stopped: Terminated: terminated by SIGTERM" in reader.text
     _check_file(out, snapshots_seen=seen)
 
 
 def test_a_callers_sigterm_handler_is_left_alone():
     """Only the default action is replaced, and it is back once the run is over."""
-    from runout.scene.runner import _sigterm_as_interrupt
+    from runout.scene.errors import Terminated
+    from runout.scene.runner import _Sigterm
 
     def mine(signum, frame):  # pragma: no cover - never called
         pass
 
     previous = signal.signal(signal.SIGTERM, mine)
     try:
-        with _sigterm_as_interrupt():
+        with _Sigterm():
             assert signal.getsignal(signal.SIGTERM) is mine
     finally:
         signal.signal(signal.SIGTERM, previous)
     assert signal.getsignal(signal.SIGTERM) is previous
     if previous is signal.SIG_DFL:  # as in a plain interpreter
-        with _sigterm_as_interrupt():
+        with _Sigterm() as guard:
             assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+            os.kill(os.getpid(), signal.SIGTERM)  # noted, not raised yet
+            time.sleep(0.01)
+            assert guard.pending
+            with pytest.raises(Terminated, match="terminated by SIGTERM"):
+                guard.check()
         assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL

@@ -9,7 +9,6 @@ depth-averaged solver, streaming snapshots to the result file
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import signal
@@ -310,31 +309,46 @@ class _Progress:
         self.bar.close()
 
 
-@contextlib.contextmanager
-def _sigterm_as_interrupt():
-    """While a run goes, SIGTERM raises :class:`Terminated`, as SIGINT raises KeyboardInterrupt.
+class _Sigterm:
+    """While a run goes, SIGTERM stops it like Ctrl-C: :class:`Terminated` is raised.
 
-    So a run killed by a scheduler or ``kill`` closes its result file like an interrupted
-    one instead of leaving ``status = "running"``. Only where the default action (end the
-    process at once) would apply: in the main thread, with no handler of the caller's.
+    So a run ended by a scheduler or ``kill`` closes its result file as interrupted
+    instead of leaving ``status = "running"``. The handler only notes the signal; the run
+    raises at its next output tick (:meth:`check`), never in the middle of writing a
+    snapshot or drawing the progress bar; a second SIGTERM raises at once. Installed only
+    where the default action (end the process on the spot) would apply: in the main
+    thread, and when the caller has no SIGTERM handler of its own.
     """
-    sigterm = getattr(signal, "SIGTERM", None)
-    if (
-        sigterm is None
-        or threading.current_thread() is not threading.main_thread()
-        or signal.getsignal(sigterm) is not signal.SIG_DFL
-    ):
-        yield
-        return
 
-    def handler(signum, frame):
-        raise Terminated("terminated by SIGTERM")
+    def __init__(self) -> None:
+        self.pending = False
+        self._installed = False
 
-    signal.signal(sigterm, handler)
-    try:
-        yield
-    finally:
-        signal.signal(sigterm, signal.SIG_DFL)
+    def __enter__(self) -> _Sigterm:
+        sigterm = getattr(signal, "SIGTERM", None)
+        if (
+            sigterm is not None
+            and threading.current_thread() is threading.main_thread()
+            and signal.getsignal(sigterm) is signal.SIG_DFL
+        ):
+            signal.signal(sigterm, self._handler)
+            self._installed = True
+        return self
+
+    def _handler(self, signum, frame) -> None:
+        if self.pending:
+            raise Terminated("terminated by a second SIGTERM")
+        self.pending = True
+
+    def check(self) -> None:
+        """Raise :class:`Terminated` if SIGTERM arrived."""
+        if self.pending:
+            raise Terminated("terminated by SIGTERM")
+
+    def __exit__(self, *exc) -> None:
+        if self._installed:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            self._installed = False
 
 
 def _steps(flow) -> int | None:
@@ -424,7 +438,10 @@ def run_prepared(
         compression=scene.output.compression,
     )
 
+    sigterm = _Sigterm()
+
     def on_tick(f) -> None:
+        sigterm.check()
         t = float(f.time)
         k = round(t / interval)
         due = abs(t - k * interval) <= 1e-9 * max(1.0, t)
@@ -436,7 +453,7 @@ def run_prepared(
 
     status = "complete"
     try:
-        with _sigterm_as_interrupt(), writer:
+        with sigterm, writer:
             try:
                 reached = flow.run_until(
                     run.end_time,
@@ -468,6 +485,7 @@ def run_prepared(
             )
     finally:
         bar.close()
+    sigterm.check()  # a SIGTERM after the last tick: the file is complete, the run stops here
     _write_extras(prepared)
     return summary
 
