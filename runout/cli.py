@@ -243,11 +243,23 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_examples(args: argparse.Namespace) -> int:
-    from runout.scene.examples import copy_examples, list_examples
+    from runout.scene.examples import ExamplesExistError, copy_examples, list_examples
 
     if args.copy:
-        for path in copy_examples(args.copy):
+        try:
+            written = copy_examples(args.copy, force=args.force)
+        except ExamplesExistError as exc:
+            _error(
+                f"{len(exc.paths)} file(s) in {Path(args.copy).resolve()} differ from the "
+                "shipped examples (edited copies?) and would be overwritten; nothing was "
+                "copied. Copy into another folder, or add --force to overwrite them:\n"
+                + "\n".join(f"  {p.resolve()}" for p in exc.paths)
+            )
+            return EXIT_BAD_INPUT
+        for path in written:
             print(f"wrote {path.resolve()}")
+        if not written:
+            print(f"{Path(args.copy).resolve()} already holds the examples, unchanged")
         return 0
     examples = list_examples()
     width = max(len(e.name) for e in examples)
@@ -399,8 +411,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     export.set_defaults(func=_cmd_export)
 
-    examples = sub.add_parser("examples", help="list the scenes that ship with runout")
-    examples.add_argument("--copy", metavar="DIR", help="copy them (and their data) into DIR")
+    examples = sub.add_parser(
+        "examples",
+        help="list the scenes that ship with runout",
+        description="List the shipped scenes, or copy them with their data files, the "
+        "Python scripts that use them and their README into a folder.",
+    )
+    examples.add_argument(
+        "--copy",
+        metavar="DIR",
+        help="copy the scenes, their data, the example scripts (run_*.py, ...) and the "
+        "README into DIR; files there that differ from the shipped ones are not "
+        "overwritten (the command fails, listing them) unless --force",
+    )
+    examples.add_argument(
+        "--force",
+        action="store_true",
+        help="with --copy: overwrite files in DIR that differ from the shipped ones",
+    )
     examples.set_defaults(func=_cmd_examples)
 
     demo = sub.add_parser(

@@ -60,17 +60,14 @@ def test_the_examples_are_listed(capsys):
 
 
 def test_shipped_scenes_are_the_examples_folder():
+    """Scenes, data, scripts and README ship with the package, identical to examples/."""
+    suffixes = (".toml", ".asc", ".geojson", ".json", ".prj", ".py", ".md")
     shipped = {
-        p.name: p.read_bytes()
-        for p in EXAMPLES[0].path.parent.iterdir()
-        if p.suffix in (".toml", ".asc", ".geojson")
+        p.name: p.read_bytes() for p in EXAMPLES[0].path.parent.iterdir() if p.suffix in suffixes
     }
-    folder = {
-        p.name: p.read_bytes()
-        for p in (ROOT / "examples").iterdir()
-        if p.suffix in (".toml", ".asc", ".geojson")
-    }
+    folder = {p.name: p.read_bytes() for p in (ROOT / "examples").iterdir() if p.suffix in suffixes}
     assert shipped == folder
+    assert {"run_demo.py", "make_valley_dem.py", "README.md"} <= set(shipped)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -86,6 +83,39 @@ def test_examples_copy(tmp_path, capsys):
     copied = sorted(p.name for p in (tmp_path / "mine").iterdir())
     assert [f"{n}.toml" for n in sorted(NAMES)] == [c for c in copied if c.endswith(".toml")]
     assert "valley_dem.asc" in copied
+    # the scripts that use the scenes come along, and the README that describes them
+    scripts = sorted(p.name for p in (ROOT / "examples").glob("*.py"))
+    assert scripts and set(scripts) <= set(copied)
+    assert {f"run_{n}.py" for n in NAMES} <= set(copied)
+    assert "README.md" in copied
+
+
+def test_examples_copy_keeps_edited_files(tmp_path, capsys):
+    mine = tmp_path / "mine"
+    assert main(["examples", "--copy", str(mine)]) == 0
+    # copying again over untouched copies is fine: nothing to lose
+    capsys.readouterr()
+    assert main(["examples", "--copy", str(mine)]) == 0
+    assert "already holds the examples, unchanged" in capsys.readouterr().out
+    edited = {"flume.toml": "# my flume\n", "run_demo.py": "print('mine')\n"}
+    for name, text in edited.items():
+        (mine / name).write_text(text)
+    (mine / "demo.toml").unlink()  # a missing file would be copied, but nothing is
+    assert main(["examples", "--copy", str(mine)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("runout: error: 2 file(s) in ") and "--force" in err
+    for name in edited:
+        assert str((mine / name).resolve()) in err
+    assert "inclined_plane.toml" not in err
+    assert {name: (mine / name).read_text() for name in edited} == edited
+    assert not (mine / "demo.toml").exists()
+    # --force overwrites them with the shipped files
+    assert main(["examples", "--copy", str(mine), "--force"]) == 0
+    out = capsys.readouterr().out
+    shipped = EXAMPLES[0].path.parent
+    for name in (*edited, "demo.toml"):
+        assert (mine / name).read_bytes() == (shipped / name).read_bytes()
+        assert str((mine / name).resolve()) in out
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -1,7 +1,8 @@
 """The example scenes that ship with the package (``runout examples``).
 
-They live in ``runout/scene/scenes/`` and are copies of the TOML files in the
-repository's ``examples/`` folder (a test keeps the two identical).
+They live in ``runout/scene/scenes/`` with their data files, the Python scripts that
+use them and the folder's README: copies of the repository's ``examples/`` folder (a
+test keeps the two identical).
 """
 
 from __future__ import annotations
@@ -14,16 +15,22 @@ from pathlib import Path
 
 __all__ = [
     "DEMO",
+    "SHIPPED_SUFFIXES",
     "Example",
+    "ExamplesExistError",
     "copy_examples",
     "example_path",
     "is_example",
     "list_examples",
     "scene_path",
+    "shipped_files",
 ]
 
 DEMO = "demo"
 """Name of the scene ``runout demo`` runs."""
+
+SHIPPED_SUFFIXES = (".toml", ".asc", ".json", ".geojson", ".prj", ".py", ".md")
+"""What ships next to the scenes: the scenes, their data, the scripts and the README."""
 
 
 @dataclass(frozen=True)
@@ -106,12 +113,69 @@ def is_example(path: str | Path) -> bool:
         return False
 
 
-def copy_examples(folder: str | Path) -> list[Path]:
-    """Copy the shipped scenes and their data files into ``folder`` (created if needed)."""
+def shipped_files() -> list[Path]:
+    """Every file that ships with the examples: scenes, data, scripts and the README."""
+    return [
+        path
+        for path in sorted(_folder().iterdir())
+        if path.is_file() and path.suffix in SHIPPED_SUFFIXES
+    ]
+
+
+class ExamplesExistError(FileExistsError):
+    """``copy_examples`` would overwrite files that differ from the shipped ones.
+
+    Attributes
+    ----------
+    paths : list of Path
+        Those files (nothing was copied).
+    """
+
+    def __init__(self, paths: list[Path]):
+        self.paths = paths
+        names = ", ".join(p.name for p in paths)
+        super().__init__(
+            f"{len(paths)} file(s) in {paths[0].parent} differ from the shipped examples "
+            f"and would be overwritten: {names}"
+        )
+
+
+def copy_examples(folder: str | Path, *, force: bool = False) -> list[Path]:
+    """Copy the shipped scenes, their data, the example scripts and the README.
+
+    Parameters
+    ----------
+    folder : str or Path
+        Where to copy them (created if needed).
+    force : bool
+        Overwrite files of the same names that differ from the shipped ones (edited
+        copies, say). Without it such files make the call fail before anything is
+        copied; files identical to the shipped ones are left as they are.
+
+    Returns
+    -------
+    list of Path
+        The files written (not those that were already there, identical).
+
+    Raises
+    ------
+    ExamplesExistError
+        Without ``force``, if files in ``folder`` would be overwritten (all are named).
+    """
     folder = Path(folder)
+    sources = shipped_files()
+    targets = [folder / path.name for path in sources]
+    identical = {
+        target
+        for source, target in zip(sources, targets, strict=True)
+        if target.is_file() and target.read_bytes() == source.read_bytes()
+    }
+    clashes = [t for t in targets if t.exists() and t not in identical]
+    if clashes and not force:
+        raise ExamplesExistError(clashes)
     folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    for path in sorted(_folder().iterdir()):
-        if path.is_file() and path.suffix in (".toml", ".asc", ".json", ".geojson", ".prj"):
-            written.append(Path(shutil.copy2(path, folder / path.name)))
-    return written
+    return [
+        Path(shutil.copy2(source, target))
+        for source, target in zip(sources, targets, strict=True)
+        if target not in identical
+    ]
