@@ -377,12 +377,18 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument(
         "--field", default="flow__thickness_max", help="field to map (default: %(default)s)"
     )
-    plot.add_argument("--time", type=float, help="time (s) for snapshot fields (nearest)")
+    plot.add_argument(
+        "--time",
+        type=float,
+        help="time (s) for snapshot fields: the snapshot nearest it is drawn; a time before "
+        "the first or after the last snapshot is an error (default: the last snapshot)",
+    )
     plot.add_argument(
         "--profile",
         type=_parse_point_pair,
         metavar="x0,y0,x1,y1",
-        help="draw the section between two points instead of a map",
+        help="draw the section between two points instead of a map; both must lie on the "
+        "grid (`runout info` shows its extent)",
     )
     plot.add_argument(
         "-o", "--output", metavar="MAP.png", help="image file (default: next to the result)"

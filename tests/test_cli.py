@@ -230,7 +230,7 @@ def test_plot_options(runs, tmp_path, capsys):
     )
     assert (tmp_path / "t4.png").is_file()
     assert (
-        main(["plot", str(path), "--profile", "0,0,1600,0", "-o", str(tmp_path / "section.png")])
+        main(["plot", str(path), "--profile", "0,0,1590,0", "-o", str(tmp_path / "section.png")])
         == 0
     )
     assert (tmp_path / "section.png").is_file()
@@ -241,6 +241,14 @@ def test_plot_options(runs, tmp_path, capsys):
     assert "no field 'nonsense'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["plot", str(path), "--profile", "0,0,1"])
+    capsys.readouterr()
+    assert main(["plot", str(path), "--field", "flow__thickness", "--time", "1e4"]) == 2
+    err = capsys.readouterr().err
+    assert "time 10000 s is outside the snapshots of flow__thickness" in err
+    assert "which run from t = 0 s to t = 10 s" in err
+    assert main(["plot", str(path), "--profile", "0,0,99999,0"]) == 2
+    err = capsys.readouterr().err
+    assert "end point (99999, 0) lies outside the grid, which spans x " in err
     assert main(["plot", str(tmp_path / "missing.nc")]) == 2
 
 

@@ -102,7 +102,7 @@ def test_cli_run_closes_its_file_on_sigterm(tmp_path):
     err.start()
 
     def simulated() -> float:  # what the progress bar shows
-        found = re.findall(r"(\d+\.\d)/\d+ s simulated", err.text)
+        found = re.findall(r"(\d+\.\d)(?:/\d+)? s simulated", err.text)
         return max(map(float, found), default=0.0)
 
     _wait_for(lambda: simulated() >= 2.0, proc)  # snapshots at 0, 0.5, ..., 2 s at least

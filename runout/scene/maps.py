@@ -63,16 +63,28 @@ def _nice_length(target: float) -> float:
     return 10**exponent
 
 
+def _snapshot(var, time: float):
+    """The snapshot of ``var`` nearest ``time``; an error outside the snapshots' times."""
+    times = np.asarray(var["time"].values, dtype=float)
+    if times.size == 0:
+        raise ValueError(f"{var.name} has no snapshots")
+    first, last = float(times.min()), float(times.max())
+    slack = 1e-9 * max(1.0, abs(last))
+    if not first - slack <= time <= last + slack:
+        raise ValueError(
+            f"time {time:g} s is outside the snapshots of {var.name}, which run from "
+            f"t = {first:g} s to t = {last:g} s ({times.size} snapshots)"
+        )
+    return var.sel(time=time, method="nearest")
+
+
 def _field_values(ds, field: str, time: float | None) -> tuple[NDArray, str]:
     if field not in ds:
         choices = [v for v in ds.data_vars if ds[v].dims[-2:] == ("y", "x")]
         raise KeyError(f"no field {field!r} in the result; it has: {', '.join(choices)}")
     var = ds[field]
     if "time" in var.dims:
-        if time is None:
-            snap = var.isel(time=-1)
-        else:
-            snap = var.sel(time=time, method="nearest")
+        snap = var.isel(time=-1) if time is None else _snapshot(var, time)
         label = f"t = {float(snap['time']):.1f} s"
         return np.asarray(snap.values, dtype=float), label
     if time is not None:
@@ -116,7 +128,9 @@ def plot_map(
         A peak field (``flow__thickness_max``, ``flow__speed_max``, ``flow__pressure_max``,
         ``flow__arrival_time``, ``deposit__thickness``) or a snapshot field.
     time : float, optional
-        For snapshot fields, the time (s; nearest snapshot). Default: the last snapshot.
+        For snapshot fields, the time (s): the nearest snapshot, within the times of the
+        snapshots (a time before the first or after the last is an error). Default: the
+        last snapshot.
     path : str or Path, optional
         Image file to write (format from the suffix).
     threshold : float, optional
@@ -133,6 +147,14 @@ def plot_map(
     -------
     matplotlib.figure.Figure
         Made without pyplot (the caller's backend is left as it is).
+
+    Raises
+    ------
+    KeyError
+        If the result has no such field.
+    ValueError
+        If ``time`` is given for a field without snapshots, or lies outside the
+        snapshots' times.
     """
     from matplotlib.figure import Figure
     from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
@@ -257,6 +279,36 @@ def plot_map(
     return fig
 
 
+def _map_extent(ds) -> tuple[float, float, float, float]:
+    """(xmin, xmax, ymin, ymax) of the cells around the nodes: what a map shows."""
+    dx, dy = _spacing(ds)
+    x, y = ds["x"].values, ds["y"].values
+    return (
+        float(np.min(x)) - abs(dx) / 2,
+        float(np.max(x)) + abs(dx) / 2,
+        float(np.min(y)) - abs(dy) / 2,
+        float(np.max(y)) + abs(dy) / 2,
+    )
+
+
+def _check_inside(ds, start: tuple[float, float], end: tuple[float, float]) -> None:
+    """Refuse a section whose end points lie outside the grid's cells (the map's extent)."""
+    xmin, xmax, ymin, ymax = _map_extent(ds)
+    slack = 1e-9 * max(1.0, abs(xmax) + abs(ymax))
+    outside = [
+        f"({px:g}, {py:g})"
+        for px, py in (start, end)
+        if not (xmin - slack <= px <= xmax + slack and ymin - slack <= py <= ymax + slack)
+    ]
+    if outside:
+        raise ValueError(
+            f"the section's end point{'s' if len(outside) > 1 else ''} {' and '.join(outside)} "
+            f"{'lie' if len(outside) > 1 else 'lies'} outside the grid, which spans "
+            f"x {xmin:g} to {xmax:g} m and y {ymin:g} to {ymax:g} m (the edges of its cells, "
+            "as the map shows them)"
+        )
+
+
 def _sampler(ds, values):
     from scipy.interpolate import RegularGridInterpolator
 
@@ -284,9 +336,12 @@ def plot_section(
     result : xarray.Dataset or path
         A result or its file.
     start, end : (float, float)
-        End points of the section (map coordinates, m).
+        End points of the section (map coordinates, m), both on the grid (within the
+        edges of its cells, the extent of :func:`plot_map`); a point outside it is an
+        error.
     time : float, optional
-        Also draw the flow thickness of the snapshot nearest this time (s).
+        Also draw the flow thickness of the snapshot nearest this time (s), which must
+        lie between the first and the last snapshot.
     path : str or Path, optional
         Image file to write.
     dpi : int
@@ -296,6 +351,14 @@ def plot_section(
     -------
     matplotlib.figure.Figure
         Made without pyplot (the caller's backend is left as it is).
+
+    Raises
+    ------
+    ValueError
+        If an end point lies outside the grid, the two coincide, or ``time`` lies
+        outside the snapshots' times.
+    KeyError
+        If ``time`` is given and the result has no ``flow__thickness`` snapshots.
     """
     from matplotlib.figure import Figure
 
@@ -305,11 +368,14 @@ def plot_section(
     length = math.hypot(end[0] - start[0], end[1] - start[1])
     if length <= 0.0:
         raise ValueError("the section's start and end points are the same")
+    _check_inside(ds, start, end)
     n = max(int(length / (0.5 * min(dx, dy))) + 1, 50)
     s = np.linspace(0.0, length, n)
     px = start[0] + (end[0] - start[0]) * s / length
     py = start[1] + (end[1] - start[1]) * s / length
-    points = np.column_stack([py, px])
+    # within the outer half cell, the values of the outermost nodes
+    x, y = ds["x"].values, ds["y"].values
+    points = np.column_stack([np.clip(py, np.min(y), np.max(y)), np.clip(px, np.min(x), np.max(x))])
     zs = _sampler(ds, z)(points)
     if np.isnan(zs).all():
         raise ValueError("the section lies outside the terrain")
@@ -325,7 +391,7 @@ def plot_section(
     if time is not None:
         if "flow__thickness" not in ds:
             raise KeyError("the result has no flow__thickness snapshots")
-        snap = ds["flow__thickness"].sel(time=time, method="nearest")
+        snap = _snapshot(ds["flow__thickness"], time)
         label = f"flow at t = {float(snap['time']):.1f} s"
         curves[label] = _sampler(ds, np.nan_to_num(snap.values))(points) * secant
     fig = Figure(figsize=(10, 6.5), layout="constrained")

@@ -277,20 +277,32 @@ def _attributes(prepared: PreparedRun) -> dict[str, Any]:
 
 
 class _Progress:
-    """The progress bar: time simulated, steps, peak speed now, volume in motion."""
+    """The progress bar: time simulated, steps, peak speed now, volume in motion.
 
-    def __init__(self, end_time: float, enabled: bool | None):
+    A run that ends at rest (``stop_at_rest``, the default) usually stops well before
+    ``end_time``, which is only an upper bound: then the bar says so and shows no
+    estimate of the time remaining (it would be one for the whole ``end_time``); a run
+    to ``end_time`` shows the estimate.
+    """
+
+    def __init__(self, end_time: float, enabled: bool | None, stop_at_rest: bool = True):
         from tqdm.auto import tqdm
 
         if enabled is None:
             enabled = sys.stderr.isatty()
+        if stop_at_rest:
+            fmt = (
+                "{l_bar}{bar}| {n:.1f} s simulated, at most {total:.0f} s "
+                "(ends when at rest) [{elapsed}{postfix}]"
+            )
+        else:
+            fmt = "{l_bar}{bar}| {n:.1f}/{total:.0f} s simulated [{elapsed}<{remaining}{postfix}]"
         self.bar = tqdm(
             total=end_time,
             unit="s",
             disable=not enabled,
             dynamic_ncols=True,
-            bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} s simulated "
-            "[{elapsed}<{remaining}{postfix}]",
+            bar_format=fmt,
         )
 
     def update(self, flow, steps: int | None) -> None:
@@ -424,7 +436,7 @@ def run_prepared(
     # the solver calls back at every multiple of the tick; snapshots every `every` ticks
     every = max(1, math.ceil(interval / (run.end_time / 200.0)))
     tick = interval / every
-    bar = _Progress(run.end_time, progress)
+    bar = _Progress(run.end_time, progress, run.stop_at_rest)
     attrs = _attributes(prepared)
     attrs["release_volume_on_grid"] = held
     writer = ResultWriter(

@@ -58,7 +58,7 @@ def test_section_samples_terrain_and_flow(bowl_run):
         names = [t.get_text() for t in bottom.get_legend().get_texts()]
         assert names[:2] == ["peak flow", "deposit"] and names[2].startswith("flow at t = 6")
         plt.close(fig)
-        with pytest.raises(ValueError, match="outside the terrain"):
+        with pytest.raises(ValueError, match="outside the grid"):
             plot_section(ds, (1000.0, 1000.0), (1200.0, 1000.0))
         with pytest.raises(ValueError, match="the same"):
             plot_section(ds, (10.0, 10.0), (10.0, 10.0))
@@ -90,3 +90,55 @@ def test_hillshade_light_comes_from_the_north_west(tmp_path, facing, brighter):
     west = image[row, int((box.x0 + 0.25 * box.width) * scale)]
     east = image[row, int((box.x0 + 0.75 * box.width) * scale)]
     assert (east > west) == brighter
+
+
+def test_snapshot_time_outside_the_run_is_an_error(bowl_run):
+    """A time within the snapshots takes the nearest; one outside them is refused."""
+    prepared, _ = bowl_run
+    with xr.open_dataset(prepared.output) as ds:
+        last = float(ds["time"][-1])
+        assert last == pytest.approx(30.0)
+        fig = plot_map(ds, "flow__thickness", time=last - 1.0)  # nearest: the last
+        assert f"t = {last:.1f} s" in fig.axes[0].get_title()
+        expected = (
+            r"time {t:g} s is outside the snapshots of flow__thickness, which run from "
+            r"t = 0 s to t = 30 s \(11 snapshots\)"
+        )
+        for t in (last + 5.0, 1e4, -1.0):
+            with pytest.raises(ValueError, match=expected.format(t=t)):
+                plot_map(ds, "flow__thickness", time=t)
+            with pytest.raises(ValueError, match=expected.format(t=t)):
+                plot_section(ds, (0.0, 95.0), (200.0, 95.0), time=t)
+
+
+@pytest.mark.parametrize(
+    ("start", "end", "outside"),
+    [
+        ((0.0, 95.0), (400.0, 95.0), "point (400, 95) lies"),
+        ((-10.0, 95.0), (200.0, 95.0), "point (-10, 95) lies"),
+        ((50.0, -5.0), (50.0, 125.0), "points (50, -5) and (50, 125) lie"),
+    ],
+)
+def test_section_beyond_the_grid_is_an_error(bowl_run, start, end, outside):
+    prepared, _ = bowl_run
+    with xr.open_dataset(prepared.output) as ds:
+        with pytest.raises(ValueError) as info:
+            plot_section(ds, start, end)
+    message = str(info.value)
+    assert f"the section's end {outside} outside the grid" in message
+    assert message.endswith(
+        "which spans x -2 to 202 m and y -2 to 122 m (the edges of its cells, as the map "
+        "shows them)"
+    )
+
+
+def test_section_to_the_edges_of_the_map(bowl_run):
+    """End points on the map's frame (the outer cell edges) are on the grid."""
+    prepared, _ = bowl_run
+    with xr.open_dataset(prepared.output) as ds:
+        fig = plot_section(ds, (-2.0, 96.0), (202.0, 96.0))  # along a row of nodes
+    line = fig.axes[0].get_lines()[0]
+    s, z = line.get_xdata(), line.get_ydata()
+    assert s[-1] == pytest.approx(204.0)
+    assert np.all(np.isfinite(z))  # the outer half cells take the outermost nodes' values
+    assert z[-1] == pytest.approx(0.005 * (40.0**2 + 1.0**2) + 0.02 * 200.0)
