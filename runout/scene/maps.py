@@ -2,8 +2,9 @@
 
 :func:`plot_map` draws a field over the hillshaded terrain (matplotlib
 :class:`~matplotlib.colors.LightSource`, light from the north-west), north up, with a
-colour bar in the field's units, a scale bar, a north arrow, and the outlines of the
-release and of the deposit. :func:`plot_section` draws a longitudinal section of the
+colour bar in the field's units (as tall as the map, or below a wide one), a scale bar,
+a north arrow, and the outlines of the release and of the deposit (the legend below the
+map, off the flow). :func:`plot_section` draws a longitudinal section of the
 terrain, the peak flow surface and the deposit between two points.
 
 Result files store rows south first; here they are flipped once, before shading and
@@ -92,7 +93,20 @@ def _field_values(ds, field: str, time: float | None) -> tuple[NDArray, str]:
     return np.asarray(var.values, dtype=float), ""
 
 
+SHADE_RANGE = (0.25, 1.0)
+"""Grey levels of the hillshade: fully shadowed slopes to fully lit ones."""
+
+
 def _hillshade(z: NDArray, dx: float, dy: float) -> NDArray:
+    """Lambertian illumination of ``z`` (row 0 the north edge), light from the north-west.
+
+    Unlike :meth:`matplotlib.colors.LightSource.hillshade`, the intensity is not stretched
+    to the range of the map (which turns the steepest slope of a map black whatever its
+    angle), but taken as it is, cos of the angle between the light and the bed normal,
+    and mapped into :data:`SHADE_RANGE`: flat ground (the light 45° high) is 0.78 grey,
+    a 31° slope facing east 0.51, one facing south-east 0.43, and a slope in full shadow
+    0.25, never black.
+    """
     from matplotlib.colors import LightSource
     from scipy import ndimage
 
@@ -103,8 +117,62 @@ def _hillshade(z: NDArray, dx: float, dy: float) -> NDArray:
     elif missing.any():  # the nearest value: no artificial cliffs at the edge of the data
         index = ndimage.distance_transform_edt(missing, return_distances=False, return_indices=True)
         filled = z[tuple(index)]
-    shade = LightSource(azdeg=315.0, altdeg=45.0).hillshade(filled, vert_exag=1.0, dx=dx, dy=dy)
+    filled = np.asarray(filled, dtype=float)
+    # row 0 is north: a step down the rows is a step south (-y)
+    dz_dy = -np.gradient(filled, dy, axis=0) if z.shape[0] > 1 else np.zeros_like(filled)
+    dz_dx = np.gradient(filled, dx, axis=1) if z.shape[1] > 1 else np.zeros_like(filled)
+    normal = np.stack([-dz_dx, -dz_dy, np.ones_like(filled)], axis=-1)
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    light = LightSource(azdeg=315.0, altdeg=45.0).direction
+    intensity = np.clip(normal @ light, 0.0, 1.0)
+    low, high = SHADE_RANGE
+    shade = low + (high - low) * intensity
     return np.where(np.isfinite(z), shade, np.nan)
+
+
+WIDE_MAP = 0.4
+"""Maps less high than this fraction of their width get a horizontal colour bar below."""
+
+
+def _colour_bar(fig, ax, image, below: bool):
+    """A colour bar in an inset of the map's axes, as long as the map is as drawn.
+
+    Insets follow the axes' box after the equal aspect has shrunk it, so the bar matches
+    the map's height (to its right) or width (below it, clear of the x axis labels).
+    """
+    if not below:
+        return fig.colorbar(image, cax=ax.inset_axes((1.02, 0.0, 0.025, 1.0)))
+    from matplotlib.transforms import ScaledTranslation, blended_transform_factory
+
+    # x in axes fractions, y in inches from the bottom of the axes
+    inches_from_bottom = fig.dpi_scale_trans + ScaledTranslation(0.0, 0.0, ax.transAxes)
+    transform = blended_transform_factory(ax.transAxes, inches_from_bottom)
+    cax = ax.inset_axes((0.0, -0.72, 1.0, 0.12), transform=transform)
+    return fig.colorbar(image, cax=cax, orientation="horizontal")
+
+
+def _north_arrow(ax) -> None:
+    """A north arrow in the top right corner, its N beside it (never on the arrow)."""
+    tip = (0.965, 0.96)
+    ax.annotate(
+        "",
+        xy=tip,
+        xycoords="axes fraction",
+        xytext=(0.0, -24.0),
+        textcoords="offset points",
+        arrowprops={"arrowstyle": "-|>", "color": "k", "lw": 1.5, "shrinkA": 0, "shrinkB": 0},
+    )
+    ax.annotate(
+        "N",
+        xy=tip,
+        xycoords="axes fraction",
+        xytext=(-12.0, -14.0),
+        textcoords="offset points",
+        ha="right",
+        va="center",
+        fontsize=11,
+        fontweight="bold",
+    )
 
 
 def plot_map(
@@ -156,7 +224,9 @@ def plot_map(
         If ``time`` is given for a field without snapshots, or lies outside the
         snapshots' times.
     """
+    from matplotlib.colors import Normalize, PowerNorm
     from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
     from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
     ds = _dataset(result)
@@ -182,23 +252,26 @@ def plot_map(
     extent = (x[0] - dx / 2, x[-1] + dx / 2, y[0] - dy / 2, y[-1] + dy / 2)
     width, height = extent[1] - extent[0], extent[3] - extent[2]
     thin = z.shape[0] <= 3
-    aspect = 0.25 if thin else min(max(height / width, 0.3), 2.5)
-    fig = Figure(figsize=(9.0, 1.6 + 7.0 * aspect), layout="constrained")
+    aspect = 0.25 if thin else min(max(height / width, 0.05), 2.5)
+    # a wide map gets its colour bar below it, a squarer one to its right
+    below = aspect < WIDE_MAP
+    fig_height = 2.0 + 8.0 * aspect if below else min(1.8 + 6.8 * aspect, 10.5)
+    fig = Figure(figsize=(9.0, fig_height), layout="constrained")
     ax = fig.subplots()
+    if below:  # spare height goes below the colour bar, between it and the legend
+        ax.set_anchor("N")
     # north up: flip the south-first rows once, before shading (LightSource takes row 0 as
     # the north edge, so the light comes from the north-west) and for the images
     ax.imshow(
         _hillshade(np.flipud(z), dx, dy),
         cmap="gray",
-        vmin=-0.2,  # a softer background, so that the field stands out
-        vmax=1.1,
+        vmin=0.0,
+        vmax=1.0,
         extent=extent,
         origin="upper",
         interpolation="nearest",
         aspect="auto" if thin else "equal",
     )
-    from matplotlib.colors import Normalize, PowerNorm
-
     # thicknesses span centimetres to metres: a square-root scale shows both
     norm = PowerNorm(0.5, vmin=0.0) if "thickness" in field else Normalize()
     image = ax.imshow(
@@ -211,10 +284,9 @@ def plot_map(
         alpha=0.9,
         aspect="auto" if thin else "equal",
     )
-    colorbar = fig.colorbar(image, ax=ax, shrink=0.85, pad=0.02)
+    colorbar = _colour_bar(fig, ax, image, below)
     colorbar.set_label(f"{long_name} ({units})" if units else long_name)
     handles = []
-    from matplotlib.lines import Line2D
 
     if "release__thickness" in ds and not thin:
         release = np.nan_to_num(ds["release__thickness"].values) > 0.0
@@ -238,8 +310,10 @@ def plot_map(
                     [], [], color="w", lw=1.0, ls="--", label=f"deposit > {deposit_threshold:g} m"
                 )
             )
-    if handles:
-        legend = ax.legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.7)
+    if handles:  # below the map, outside it: it never hides the flow
+        legend = fig.legend(
+            handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8
+        )
         legend.get_frame().set_facecolor("0.6")
     bar = _nice_length(width / 5.0)
     label = f"{bar / 1000:g} km" if bar >= 1000 else f"{bar:g} m"
@@ -255,17 +329,7 @@ def plot_map(
             size_vertical=height / 150.0,
         )
     )
-    ax.annotate(
-        "N",
-        xy=(0.97, 0.93),
-        xytext=(0.97, 0.80),
-        xycoords="axes fraction",
-        ha="center",
-        va="center",
-        fontsize=11,
-        fontweight="bold",
-        arrowprops={"arrowstyle": "-|>", "color": "k"},
-    )
+    _north_arrow(ax)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.ticklabel_format(useOffset=False, style="plain")

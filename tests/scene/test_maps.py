@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import matplotlib.image as mpimg
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 import xarray as xr
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-from runout.scene.maps import _nice_length, plot_map, plot_section
+from runout.scene.maps import _hillshade, _nice_length, plot_map, plot_section
 
 
 @pytest.mark.parametrize(
@@ -21,9 +23,11 @@ def test_scale_bar_length(target, nice):
 def test_map_decorations(bowl_run, tmp_path):
     prepared, _ = bowl_run
     fig = plot_map(prepared.output, "flow__pressure_max", path=tmp_path / "p.png")
-    ax, cbar = fig.axes[0], fig.axes[1]
-    assert cbar.get_ylabel() == "peak flow pressure (rho v^2) (kPa)"
-    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    ax = fig.axes[0]
+    cbar = ax.images[1].colorbar
+    assert cbar.ax.get_ylabel() == "peak flow pressure (rho v^2) (kPa)"
+    (legend,) = fig.legends
+    labels = [t.get_text() for t in legend.get_texts()]
     assert labels[0] == "release"
     assert ax.get_xlabel() == "x (m)" and ax.get_ylabel() == "y (m)"
     # the map spans the cells, not just the node centres
@@ -142,3 +146,121 @@ def test_section_to_the_edges_of_the_map(bowl_run):
     assert s[-1] == pytest.approx(204.0)
     assert np.all(np.isfinite(z))  # the outer half cells take the outermost nodes' values
     assert z[-1] == pytest.approx(0.005 * (40.0**2 + 1.0**2) + 0.02 * 200.0)
+
+
+# -- what the map looks like: legend, north arrow, colour bar, hillshade ---------------------
+def _flume_like(slope: float = 31.0) -> xr.Dataset:
+    """A 112 m x 16 m strip (as wide as the flume example): a chute at ``slope`` down to
+    the east onto flat ground, a release at its head and a deposit on the flat."""
+    x = np.arange(0.0, 112.0, 0.5)
+    y = np.arange(-8.0, 8.01, 0.5)
+    xx, yy = np.meshgrid(x, y)
+    z = np.where(xx < 80.0, (80.0 - xx) * np.tan(np.radians(slope)), 0.0)
+    h = np.where(np.abs(yy) < 1.0, 0.3, 0.0) * (xx < 90.0)
+    release = np.where((xx < 6.0) & (np.abs(yy) < 1.0), 1.0, 0.0)
+    deposit = np.where((xx > 80.0) & (xx < 88.0) & (np.abs(yy) < 2.0), 0.5, 0.0)
+    fields = {
+        "topographic__elevation": z,
+        "flow__thickness_max": h,
+        "release__thickness": release,
+        "deposit__thickness": deposit,
+    }
+    return xr.Dataset({k: (("y", "x"), v) for k, v in fields.items()}, coords={"x": x, "y": y})
+
+
+def _drawn(fig):
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return canvas.get_renderer()
+
+
+@pytest.mark.parametrize("shape", ["wide", "square"])
+def test_legend_is_off_the_map(bowl_run, shape):
+    ds = _flume_like() if shape == "wide" else xr.open_dataset(bowl_run[0].output)
+    with ds:
+        fig = plot_map(ds)
+    renderer = _drawn(fig)
+    ax = fig.axes[0]
+    legends = [*fig.legends, *([ax.get_legend()] if ax.get_legend() else [])]
+    assert len(legends) == 1
+    box = legends[0].get_window_extent(renderer)
+    assert not box.overlaps(ax.get_window_extent(renderer))  # outside the map
+    assert fig.bbox.contains(box.x0, box.y0) and fig.bbox.contains(box.x1, box.y1)
+    plt.close(fig)
+
+
+def test_north_label_is_clear_of_its_arrow():
+    fig = plot_map(_flume_like())
+    renderer = _drawn(fig)
+    ax = fig.axes[0]
+    (label,) = [t for t in ax.texts if t.get_text() == "N"]
+    arrows = [t.arrow_patch for t in ax.texts if getattr(t, "arrow_patch", None) is not None]
+    assert arrows
+    text_box = label.get_window_extent(renderer)
+    for arrow in arrows:
+        arrow_box = arrow.get_window_extent(renderer)
+        assert not text_box.overlaps(arrow_box)
+        assert arrow_box.height > 2.0 * arrow_box.width  # it points north
+    # both inside the map
+    assert ax.get_window_extent(renderer).contains(text_box.x0, text_box.y0)
+    plt.close(fig)
+
+
+@pytest.mark.parametrize("shape", ["wide", "square"])
+def test_colour_bar_matches_the_map(bowl_run, shape):
+    """As tall as the map drawn (after the equal aspect shrank it), or as wide below it."""
+    ds = _flume_like() if shape == "wide" else xr.open_dataset(bowl_run[0].output)
+    with ds:
+        fig = plot_map(ds)
+    renderer = _drawn(fig)
+    ax = fig.axes[0]
+    bar = ax.images[1].colorbar.ax.get_window_extent(renderer)
+    box = ax.get_window_extent(renderer)
+    if bar.width > bar.height:  # horizontal, below the map and its x axis
+        assert bar.width == pytest.approx(box.width, rel=0.01)
+        assert bar.x0 == pytest.approx(box.x0, abs=1.0)
+        assert bar.y1 < ax.xaxis.get_tightbbox(renderer).y0
+    else:
+        assert shape == "square"
+        assert bar.height == pytest.approx(box.height, rel=0.01)
+        assert bar.y0 == pytest.approx(box.y0, abs=1.0)
+        assert bar.x0 > box.x1
+    assert fig.bbox.contains(bar.x0, bar.y0) and fig.bbox.contains(bar.x1, bar.y1)
+    plt.close(fig)
+
+
+def _grey_at(path, fig, fx: float, fy: float = 0.5) -> float:
+    """Mean grey level (0 black, 1 white) of the written image at axes fraction (fx, fy)."""
+    image = mpimg.imread(path)[..., :3].mean(axis=2)
+    box = fig.axes[0].get_window_extent()
+    scale = image.shape[1] / fig.bbox.width
+    row = int(image.shape[0] - (box.y0 + fy * box.height) * scale)
+    col = int((box.x0 + fx * box.width) * scale)
+    return float(image[row - 2 : row + 3, col - 2 : col + 3].mean())
+
+
+@pytest.mark.parametrize("slope", [31.0, 45.0])
+def test_steep_slopes_shade_grey_not_black(tmp_path, slope):
+    ds = _flume_like(slope)
+    ds["flow__thickness_max"][:] = 0.0  # the terrain alone
+    fig = plot_map(ds, path=tmp_path / "shade.png")
+    chute = _grey_at(tmp_path / "shade.png", fig, 0.35, 0.8)  # 31°/45° facing east
+    flat = _grey_at(tmp_path / "shade.png", fig, 0.85, 0.8)
+    plt.close(fig)
+    assert chute > 0.35  # mid grey, not (nearly) black
+    assert flat > chute + 0.1  # still shaded darker than the flat, lit ground
+
+
+def test_hillshade_is_not_stretched_to_the_map():
+    """A gentle slope is shaded as gently on its own as next to a cliff, and never black."""
+    x = np.arange(0.0, 200.0, 5.0)
+    xx, yy = np.meshgrid(x, x)
+    gentle = np.where(xx < 100.0, (100.0 - xx) * np.tan(np.radians(5.0)), 0.0)
+    shade = _hillshade(np.flipud(gentle), 5.0, 5.0)
+    flat, slope = shade[20, 30], shade[20, 5]
+    assert flat == pytest.approx(0.25 + 0.75 * np.sin(np.radians(45.0)), abs=1e-9)
+    assert flat - 0.05 < slope < flat  # a 5° slope facing east: a little darker
+    cliff = np.where(xx < 100.0, (100.0 - xx) * np.tan(np.radians(85.0)), 0.0)
+    cliff += yy * np.tan(np.radians(85.0))  # facing south-east, away from the light
+    shade = _hillshade(np.flipud(cliff), 5.0, 5.0)
+    assert shade.min() == pytest.approx(0.25) and shade.max() <= 1.0
