@@ -201,15 +201,46 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_info(args: argparse.Namespace) -> int:
-    from runout.scene.info import describe_result
+_RASTER_SUFFIXES = (".asc", ".txt", ".tif", ".tiff")
 
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from runout.scene.info import describe_raster, describe_result
+    from runout.scene.raster import RasterError
+
+    path = Path(args.result)
+    if path.is_file() and path.suffix.lower() == ".toml":
+        _error(
+            f"{path}: a scene file, not a result file; `runout run {path}` runs it and "
+            "writes the result (.nc) that runout info describes"
+        )
+        return EXIT_BAD_INPUT
+    if path.is_file() and not _is_netcdf(path):
+        try:
+            print(describe_raster(path))
+            return 0
+        except ImportError as exc:  # a GeoTIFF without the geo extra
+            _error(str(exc))
+        except RasterError as exc:
+            reason = str(exc).removeprefix(f"{path}: ")
+            _error(
+                f"{path}: neither a result file (.nc, written by runout run) nor a raster "
+                f"({', '.join(_RASTER_SUFFIXES)}); runout info describes those ({reason})"
+            )
+        return EXIT_BAD_INPUT
     ds = _open(args.result)
     if ds is None:
         return EXIT_BAD_INPUT
     with ds:
         print(describe_result(ds, Path(args.result)))
     return 0
+
+
+def _is_netcdf(path: Path) -> bool:
+    """Whether the file starts like netCDF (classic ``CDF``, or netCDF4's HDF5 signature)."""
+    with open(path, "rb") as f:
+        head = f.read(8)
+    return head.startswith(b"CDF") or head.startswith(b"\x89HDF\r\n\x1a\n")
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
@@ -395,7 +426,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plot.set_defaults(func=_cmd_plot)
 
-    info = sub.add_parser("info", help="show what a result file holds")
+    info = sub.add_parser(
+        "info",
+        help="show what a result file holds",
+        description="Show what a result file (.nc) holds: grid, CRS, snapshots, variables, "
+        "rheology, run settings and summary; given a raster (a DEM: .asc, .tif), its size, "
+        "cell size, extent, elevation range and CRS.",
+    )
     info.add_argument("result", metavar="RESULT.nc")
     info.set_defaults(func=_cmd_info)
 

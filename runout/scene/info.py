@@ -1,4 +1,4 @@
-"""``runout info``: a readable account of what a result file holds."""
+"""``runout info``: a readable account of what a result file (or a raster) holds."""
 
 from __future__ import annotations
 
@@ -9,7 +9,61 @@ import numpy as np
 
 from runout.scene.summary import RunSummary, format_summary
 
-__all__ = ["describe_result"]
+__all__ = ["describe_raster", "describe_result"]
+
+
+def _coordinate(value: float) -> str:
+    """A map coordinate to the millimetre, without trailing zeros."""
+    return f"{value:.3f}".rstrip("0").rstrip(".")
+
+
+def describe_raster(path: str | Path) -> str:
+    """Describe a raster (a DEM, say): size, cell size, extent, value range, CRS.
+
+    Parameters
+    ----------
+    path : str or Path
+        An ESRI ASCII grid or a GeoTIFF.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    runout.scene.raster.RasterError, FileNotFoundError, ImportError
+        As :func:`runout.scene.raster.read_raster`.
+    """
+    from runout.scene.raster import read_raster
+
+    path = Path(path)
+    raster = read_raster(path)
+    rows, cols = raster.shape
+    half = raster.spacing / 2
+    x, y = raster.x, raster.y
+    values = raster.values
+    missing = int(np.count_nonzero(~np.isfinite(values)))
+    if missing == values.size:
+        values_line = "no data at all"
+    else:
+        values_line = f"{np.nanmin(values):g} to {np.nanmax(values):g} m"
+    crs = "not known"
+    if raster.crs_wkt:
+        wkt = raster.crs_wkt
+        crs = wkt.split('"')[1] if '"' in wkt else wkt[:60]
+    lines = [
+        f"{path}  ({path.stat().st_size / 1e6:.1f} MB): a raster, not a result file "
+        "(runout info describes the .nc files that runout run writes)",
+        f"grid         {rows} rows x {cols} columns, cells of {raster.spacing:g} m",
+        f"extent       x {_coordinate(x[0] - half)} to {_coordinate(x[-1] + half)} m, "
+        f"y {_coordinate(y[0] - half)} to {_coordinate(y[-1] + half)} m (cell edges)",
+        f"values       elevation {values_line}"
+        + (f"; {missing} cell{'s' if missing != 1 else ''} without data" if missing else ""),
+        f"crs          {crs}",
+        f'to run on it: a scene with [terrain] path = "{path.name}" (see runout examples, '
+        "dem_file)",
+    ]
+    return "\n".join(lines)
 
 
 def describe_result(ds, path: Path | None = None) -> str:

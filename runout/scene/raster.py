@@ -108,14 +108,19 @@ def crs_to_wkt(text: str, strict: bool = False) -> str | None:
     """WKT of a CRS given as ``"EPSG:31287"``, WKT or PROJ text.
 
     ``None`` without rasterio, or (unless ``strict``) when the text is not a CRS.
+    PROJ's own complaint about a bad CRS is kept off stderr (inside a rasterio
+    environment GDAL reports errors to rasterio, not to the terminal): the caller's
+    message says what went wrong.
     """
     try:
+        import rasterio
         from rasterio.crs import CRS
         from rasterio.errors import CRSError
     except ImportError:
         return None
     try:
-        return CRS.from_user_input(text).to_wkt()
+        with rasterio.Env():
+            return CRS.from_user_input(text).to_wkt()
     except CRSError:
         if strict:
             raise ValueError(f"not a coordinate reference system: {text!r}") from None
