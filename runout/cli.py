@@ -14,7 +14,9 @@
     a debris flow down a channel onto a fan, its maps, and the rheology figure.
 
 Exit status: 0 on success, 2 for a scene or file that cannot be used, 3 when the
-solver goes unstable, 130 when interrupted.
+solver goes unstable, 130 when interrupted (Ctrl-C), 143 when terminated (SIGTERM); an
+interrupted or terminated run leaves its result file closed, with the status
+``interrupted: ...`` and every snapshot written until then.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from runout._version import __version__
 EXIT_BAD_INPUT = 2
 EXIT_UNSTABLE = 3
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143  # 128 + SIGTERM, as a shell reports a process ended by it
 
 
 def demo_models():
@@ -71,16 +74,6 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
         _default_showwarning(message, category, filename, lineno, file, line)
 
 
-def _scene_file(text: str) -> tuple[Path, bool]:
-    """A scene argument: a file, or the name of a shipped example. Returns (path, shipped)."""
-    path = Path(text)
-    if path.is_file() or path.suffix == ".toml":
-        return path, False
-    from runout.scene.examples import example_path
-
-    return example_path(text), True
-
-
 def _describe(prepared) -> str:
     grid = prepared.terrain.grid
     release = prepared.release
@@ -112,22 +105,21 @@ def _describe(prepared) -> str:
 
 
 def _run_scene(
-    path: Path,
+    scene: str | Path,
     output: str | None,
     overrides: Sequence[str],
     progress: bool | None,
-    output_dir_default: Path | None = None,
 ):
-    """Prepare, run and summarise a scene; returns (exit code, prepared or None)."""
+    """Prepare, run and summarise a scene (a file or an example's name).
+
+    Returns (exit code, prepared or None).
+    """
     from runout.scene import SceneError
     from runout.scene.runner import prepare, run_prepared
     from runout.scene.summary import format_summary
 
-    if output is None and output_dir_default is not None:
-        stem = path.stem
-        output = str(output_dir_default / f"{stem}.nc")
     try:
-        prepared = prepare(path, output=output, overrides=overrides)
+        prepared = prepare(scene, output=output, overrides=overrides)
     except SceneError as exc:
         _error(str(exc))
         return EXIT_BAD_INPUT, None
@@ -143,11 +135,12 @@ def _run_scene(
             file=sys.stderr,
         )
         return EXIT_UNSTABLE, prepared
-    except KeyboardInterrupt:
-        print(
-            f"\ninterrupted; {prepared.output} holds the snapshots written so far", file=sys.stderr
-        )
-        return EXIT_INTERRUPTED, prepared
+    except KeyboardInterrupt as exc:
+        from runout.scene.errors import Terminated
+
+        what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
+        print(f"\n{what}; {prepared.output} holds the snapshots written so far", file=sys.stderr)
+        return (EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED), prepared
     print()
     print(format_summary(summary))
     print(f"\nresult: {prepared.output}")
@@ -159,18 +152,7 @@ def _overrides(args) -> list[str]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    try:
-        path, shipped = _scene_file(args.scene)
-    except KeyError as exc:
-        _error(f"{args.scene}: no such scene file, and {exc.args[0]}")
-        return EXIT_BAD_INPUT
-    code, _ = _run_scene(
-        path,
-        args.output,
-        _overrides(args),
-        args.progress,
-        output_dir_default=Path.cwd() if shipped else None,
-    )
+    code, _ = _run_scene(args.scene, args.output, _overrides(args), args.progress)
     return code
 
 
@@ -197,8 +179,6 @@ def _open(path: str):
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    import matplotlib.pyplot as plt
-
     from runout.scene.maps import plot_map, plot_section
 
     ds = _open(args.result)
@@ -210,21 +190,44 @@ def _cmd_plot(args: argparse.Namespace) -> int:
             if args.profile is not None:
                 start, end = args.profile
                 out = Path(args.output or result.with_name(f"{result.stem}_section.png"))
-                fig = plot_section(ds, start, end, time=args.time, path=out)
+                plot_section(ds, start, end, time=args.time, path=out)
             else:
                 out = Path(args.output or result.with_name(f"{result.stem}_{args.field}.png"))
-                fig = plot_map(ds, args.field, time=args.time, path=out)
+                plot_map(ds, args.field, time=args.time, path=out)
         except (KeyError, ValueError) as exc:
             _error(exc.args[0] if exc.args else str(exc))
             return EXIT_BAD_INPUT
-    plt.close(fig)
     print(f"wrote {out.resolve()}")
     return 0
 
 
-def _cmd_info(args: argparse.Namespace) -> int:
-    from runout.scene.info import describe_result
+_RASTER_SUFFIXES = (".asc", ".txt", ".tif", ".tiff")
 
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from runout.scene.info import describe_raster, describe_result
+    from runout.scene.raster import RasterError
+
+    path = Path(args.result)
+    if path.is_file() and path.suffix.lower() == ".toml":
+        _error(
+            f"{path}: a scene file, not a result file; `runout run {path}` runs it and "
+            "writes the result (.nc) that runout info describes"
+        )
+        return EXIT_BAD_INPUT
+    if path.is_file() and not _is_netcdf(path):
+        try:
+            print(describe_raster(path))
+            return 0
+        except ImportError as exc:  # a GeoTIFF without the geo extra
+            _error(str(exc))
+        except RasterError as exc:
+            reason = str(exc).removeprefix(f"{path}: ")
+            _error(
+                f"{path}: neither a result file (.nc, written by runout run) nor a raster "
+                f"({', '.join(_RASTER_SUFFIXES)}); runout info describes those ({reason})"
+            )
+        return EXIT_BAD_INPUT
     ds = _open(args.result)
     if ds is None:
         return EXIT_BAD_INPUT
@@ -233,8 +236,15 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _is_netcdf(path: Path) -> bool:
+    """Whether the file starts like netCDF (classic ``CDF``, or netCDF4's HDF5 signature)."""
+    with open(path, "rb") as f:
+        head = f.read(8)
+    return head.startswith(b"CDF") or head.startswith(b"\x89HDF\r\n\x1a\n")
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
-    from runout.scene.export import EXPORTABLE, export_rasters
+    from runout.scene.export import EXPORTABLE, check_fields, export_rasters
 
     ds = _open(args.result)
     if ds is None:
@@ -242,9 +252,10 @@ def _cmd_export(args: argparse.Namespace) -> int:
     result = Path(args.result)
     fields = args.fields or list(EXPORTABLE[:5])
     with ds:
-        missing = [f for f in fields if f not in ds]
-        if missing:
-            _error(f"no field {missing[0]!r} in {result}; exportable: {', '.join(EXPORTABLE)}")
+        try:
+            check_fields(ds, fields)
+        except ValueError as exc:
+            _error(f"{result}: {exc}")
             return EXIT_BAD_INPUT
         try:
             written = export_rasters(
@@ -263,11 +274,23 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_examples(args: argparse.Namespace) -> int:
-    from runout.scene.examples import copy_examples, list_examples
+    from runout.scene.examples import ExamplesExistError, copy_examples, list_examples
 
     if args.copy:
-        for path in copy_examples(args.copy):
+        try:
+            written = copy_examples(args.copy, force=args.force)
+        except ExamplesExistError as exc:
+            _error(
+                f"{len(exc.paths)} file(s) in {Path(args.copy).resolve()} differ from the "
+                "shipped examples (edited copies?) and would be overwritten; nothing was "
+                "copied. Copy into another folder, or add --force to overwrite them:\n"
+                + "\n".join(f"  {p.resolve()}" for p in exc.paths)
+            )
+            return EXIT_BAD_INPUT
+        for path in written:
             print(f"wrote {path.resolve()}")
+        if not written:
+            print(f"{Path(args.copy).resolve()} already holds the examples, unchanged")
         return 0
     examples = list_examples()
     width = max(len(e.name) for e in examples)
@@ -282,7 +305,6 @@ def _cmd_examples(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    import matplotlib.pyplot as plt
     import numpy as np
 
     from runout.rheology import plot_profiles
@@ -306,17 +328,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             ("flow__pressure_max", "peak_pressure"),
             ("deposit__thickness", "deposit"),
         ):
-            fig = plot_map(ds, field, path=out / f"{name}.png")
-            plt.close(fig)
+            plot_map(ds, field, path=out / f"{name}.png")
             written.append(out / f"{name}.png")
         release = np.nan_to_num(ds["release__thickness"].values) > 0.0
         y = ds["y"].values
         y_axis = float(y[np.nonzero(release)[0]].mean()) if release.any() else float(y.mean())
         x = ds["x"].values
-        fig = plot_section(
-            ds, (float(x[0]), y_axis), (float(x[-1]), y_axis), path=out / "section.png"
-        )
-        plt.close(fig)
+        plot_section(ds, (float(x[0]), y_axis), (float(x[-1]), y_axis), path=out / "section.png")
         written.append(out / "section.png")
         written += export_rasters(ds, out, fmt="asc", stem="")
     figure = plot_profiles(demo_models(), depth=2.0, slope=15.0, path=out / "rheology_profiles.png")
@@ -364,15 +382,18 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser(
         "run",
         help="run a scene file",
-        description="Run a scene (a TOML "
-        "file, or the name of a shipped example) and write its result file.",
+        description="Run a scene (a TOML file, or the name of a shipped example; a file "
+        "of that name takes precedence) and write its result file.",
     )
     run.add_argument("scene", metavar="SCENE", help="scene file (.toml) or example name")
     run.add_argument(
         "-o",
         "--output",
         metavar="OUT.nc",
-        help="result file (default: [output] path, else SCENE.nc next to the scene)",
+        help="result file (default: [output] path, else NAME.nc next to the scene, or in "
+        "the current folder for a shipped example; a run on coarsened terrain, e.g. "
+        "--set terrain.coarsen=4, writes NAME_coarsen4.nc instead, so that it never "
+        "overwrites the full-resolution result)",
     )
     _add_run_options(run)
     run.set_defaults(func=_cmd_run)
@@ -387,19 +408,31 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument(
         "--field", default="flow__thickness_max", help="field to map (default: %(default)s)"
     )
-    plot.add_argument("--time", type=float, help="time (s) for snapshot fields (nearest)")
+    plot.add_argument(
+        "--time",
+        type=float,
+        help="time (s) for snapshot fields: the snapshot nearest it is drawn; a time before "
+        "the first or after the last snapshot is an error (default: the last snapshot)",
+    )
     plot.add_argument(
         "--profile",
         type=_parse_point_pair,
         metavar="x0,y0,x1,y1",
-        help="draw the section between two points instead of a map",
+        help="draw the section between two points instead of a map; both must lie on the "
+        "grid (`runout info` shows its extent)",
     )
     plot.add_argument(
         "-o", "--output", metavar="MAP.png", help="image file (default: next to the result)"
     )
     plot.set_defaults(func=_cmd_plot)
 
-    info = sub.add_parser("info", help="show what a result file holds")
+    info = sub.add_parser(
+        "info",
+        help="show what a result file holds",
+        description="Show what a result file (.nc) holds: grid, CRS, snapshots, variables, "
+        "rheology, run settings and summary; given a raster (a DEM: .asc, .tif), its size, "
+        "cell size, extent, elevation range and CRS.",
+    )
     info.add_argument("result", metavar="RESULT.nc")
     info.set_defaults(func=_cmd_info)
 
@@ -416,12 +449,29 @@ def build_parser() -> argparse.ArgumentParser:
         "--fields",
         nargs="+",
         metavar="FIELD",
-        help="fields to export (default: the peak fields and the deposit)",
+        help="fields to export: fields without a time dimension, e.g. flow__thickness_max, "
+        "topographic__elevation (default: the peak fields and the deposit)",
     )
     export.set_defaults(func=_cmd_export)
 
-    examples = sub.add_parser("examples", help="list the scenes that ship with runout")
-    examples.add_argument("--copy", metavar="DIR", help="copy them (and their data) into DIR")
+    examples = sub.add_parser(
+        "examples",
+        help="list the scenes that ship with runout",
+        description="List the shipped scenes, or copy them with their data files, the "
+        "Python scripts that use them and their README into a folder.",
+    )
+    examples.add_argument(
+        "--copy",
+        metavar="DIR",
+        help="copy the scenes, their data, the example scripts (run_*.py, ...) and the "
+        "README into DIR; files there that differ from the shipped ones are not "
+        "overwritten (the command fails, listing them) unless --force",
+    )
+    examples.add_argument(
+        "--force",
+        action="store_true",
+        help="with --copy: overwrite files in DIR that differ from the shipped ones",
+    )
     examples.set_defaults(func=_cmd_examples)
 
     demo = sub.add_parser(

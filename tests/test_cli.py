@@ -60,17 +60,14 @@ def test_the_examples_are_listed(capsys):
 
 
 def test_shipped_scenes_are_the_examples_folder():
+    """Scenes, data, scripts and README ship with the package, identical to examples/."""
+    suffixes = (".toml", ".asc", ".geojson", ".json", ".prj", ".py", ".md")
     shipped = {
-        p.name: p.read_bytes()
-        for p in EXAMPLES[0].path.parent.iterdir()
-        if p.suffix in (".toml", ".asc", ".geojson")
+        p.name: p.read_bytes() for p in EXAMPLES[0].path.parent.iterdir() if p.suffix in suffixes
     }
-    folder = {
-        p.name: p.read_bytes()
-        for p in (ROOT / "examples").iterdir()
-        if p.suffix in (".toml", ".asc", ".geojson")
-    }
+    folder = {p.name: p.read_bytes() for p in (ROOT / "examples").iterdir() if p.suffix in suffixes}
     assert shipped == folder
+    assert {"run_demo.py", "make_valley_dem.py", "README.md"} <= set(shipped)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -86,6 +83,39 @@ def test_examples_copy(tmp_path, capsys):
     copied = sorted(p.name for p in (tmp_path / "mine").iterdir())
     assert [f"{n}.toml" for n in sorted(NAMES)] == [c for c in copied if c.endswith(".toml")]
     assert "valley_dem.asc" in copied
+    # the scripts that use the scenes come along, and the README that describes them
+    scripts = sorted(p.name for p in (ROOT / "examples").glob("*.py"))
+    assert scripts and set(scripts) <= set(copied)
+    assert {f"run_{n}.py" for n in NAMES} <= set(copied)
+    assert "README.md" in copied
+
+
+def test_examples_copy_keeps_edited_files(tmp_path, capsys):
+    mine = tmp_path / "mine"
+    assert main(["examples", "--copy", str(mine)]) == 0
+    # copying again over untouched copies is fine: nothing to lose
+    capsys.readouterr()
+    assert main(["examples", "--copy", str(mine)]) == 0
+    assert "already holds the examples, unchanged" in capsys.readouterr().out
+    edited = {"flume.toml": "# my flume\n", "run_demo.py": "print('mine')\n"}
+    for name, text in edited.items():
+        (mine / name).write_text(text)
+    (mine / "demo.toml").unlink()  # a missing file would be copied, but nothing is
+    assert main(["examples", "--copy", str(mine)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("runout: error: 2 file(s) in ") and "--force" in err
+    for name in edited:
+        assert str((mine / name).resolve()) in err
+    assert "inclined_plane.toml" not in err
+    assert {name: (mine / name).read_text() for name in edited} == edited
+    assert not (mine / "demo.toml").exists()
+    # --force overwrites them with the shipped files
+    assert main(["examples", "--copy", str(mine), "--force"]) == 0
+    out = capsys.readouterr().out
+    shipped = EXAMPLES[0].path.parent
+    for name in (*edited, "demo.toml"):
+        assert (mine / name).read_bytes() == (shipped / name).read_bytes()
+        assert str((mine / name).resolve()) in out
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -151,7 +181,8 @@ def test_run_from_a_scene_file_with_overrides(tmp_path, capsys):
         )
         == 0
     )
-    with xr.open_dataset(tmp_path / "check_dam.nc") as ds:  # default: next to the scene
+    # default: next to the scene, named for the coarsened terrain
+    with xr.open_dataset(tmp_path / "check_dam_coarsen4.nc") as ds:
         assert ds.attrs["rheology_friction_coefficient"] == 0.2
         assert "--set rheology.friction_coefficient=0.2" in ds.attrs["history"]
 
@@ -199,7 +230,7 @@ def test_plot_options(runs, tmp_path, capsys):
     )
     assert (tmp_path / "t4.png").is_file()
     assert (
-        main(["plot", str(path), "--profile", "0,0,1600,0", "-o", str(tmp_path / "section.png")])
+        main(["plot", str(path), "--profile", "0,0,1590,0", "-o", str(tmp_path / "section.png")])
         == 0
     )
     assert (tmp_path / "section.png").is_file()
@@ -210,6 +241,14 @@ def test_plot_options(runs, tmp_path, capsys):
     assert "no field 'nonsense'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["plot", str(path), "--profile", "0,0,1"])
+    capsys.readouterr()
+    assert main(["plot", str(path), "--field", "flow__thickness", "--time", "1e4"]) == 2
+    err = capsys.readouterr().err
+    assert "time 10000 s is outside the snapshots of flow__thickness" in err
+    assert "which run from t = 0 s to t = 10 s" in err
+    assert main(["plot", str(path), "--profile", "0,0,99999,0"]) == 2
+    err = capsys.readouterr().err
+    assert "end point (99999, 0) lies outside the grid, which spans x " in err
     assert main(["plot", str(tmp_path / "missing.nc")]) == 2
 
 
@@ -230,7 +269,24 @@ def test_export(runs, tmp_path, fmt, capsys):
             "deposit__thickness",
         )
     )
+    capsys.readouterr()
     assert main(["export", str(path), "--fields", "flow__depth"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("runout: error: ") and "no field 'flow__depth'" in err
+
+
+def test_export_of_a_snapshot_field_is_a_clear_error(runs, tmp_path, capsys):
+    _, path = runs["dem_file"]
+    code = main(["export", str(path), "-o", str(tmp_path), "--fields", "flow__thickness"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("runout: error: ") and "Traceback" not in err
+    assert "cannot export 'flow__thickness' (time, y, x)" in err
+    assert "snapshot field" in err
+    listed = err.partition("the fields that can be exported are: ")[2].strip().split(", ")
+    assert {"flow__thickness_max", "deposit__thickness", "topographic__elevation"} <= set(listed)
+    assert "flow__thickness" not in listed
+    assert list(tmp_path.iterdir()) == []  # nothing written
 
 
 def test_demo_writes_its_outputs(tmp_path, capsys):

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import json
 import math
+import signal
 import sys
+import threading
 import time as _time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -23,14 +25,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from runout._version import __version__
-from runout.scene.errors import SceneError, SceneWarning
+from runout.scene.errors import SceneError, SceneWarning, Terminated
 from runout.scene.raster import RasterError, read_raster
 from runout.scene.release import Release, build_release
 from runout.scene.schema import Scene, load_scene, parse_scene
 from runout.scene.summary import RunSummary, summarize
 from runout.scene.terrain import Terrain, apply_boundaries, load_terrain
 
-__all__ = ["PreparedRun", "prepare", "resolve_scene", "run", "run_prepared"]
+__all__ = ["PreparedRun", "default_output", "prepare", "resolve_scene", "run", "run_prepared"]
 
 
 def _solver():
@@ -43,7 +45,25 @@ def _solver():
 def resolve_scene(
     scene: Scene | str | Path | Mapping[str, Any], overrides: Sequence[str] = ()
 ) -> Scene:
-    """A :class:`Scene` from a scene, the path of a scene file, or a dict of tables."""
+    """A :class:`Scene` from a scene, a scene file or shipped example's name, or a dict.
+
+    Parameters
+    ----------
+    scene : Scene, str, Path or dict
+        A scene; the path of a scene file, or the name of a shipped example (``"demo"``;
+        a file of that name takes precedence); or a dict of its tables.
+    overrides : sequence of str
+        ``"section.key=value"`` settings over a scene file or dict.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    SceneError
+        For a scene file that is missing (and no example) or invalid.
+    """
     if isinstance(scene, Scene):
         if overrides:
             raise TypeError("overrides apply to scene files and dicts; use dataclasses.replace")
@@ -84,15 +104,32 @@ class PreparedRun:
     notes: list[str] = field(default_factory=list)
 
 
-def _output_path(scene: Scene, output: str | Path | None) -> Path:
-    if output is not None:
-        path = Path(output)
-    elif scene.output.path is not None:
-        path = scene.output.path
-    elif scene.source is not None:
+def default_output(scene: Scene) -> Path:
+    """The result file of a run that is not given one (``-o`` / ``output=``).
+
+    ``[output] path``, else ``<scene name>.nc`` next to the scene file (in the current
+    folder for a scene without a file, and for a shipped example, whose folder is part of
+    the installed package). A run on coarsened terrain (``[terrain] coarsen = n > 1``,
+    e.g. ``--set terrain.coarsen=4``) gets ``_coarsen<n>`` appended to the file's stem,
+    so that a quick look never overwrites the full-resolution result of the same scene.
+    """
+    from runout.scene.examples import is_example
+
+    shipped = scene.source is not None and is_example(scene.source)
+    if scene.output.path is not None:
+        path = Path.cwd() / scene.output.path.name if shipped else scene.output.path
+    elif scene.source is not None and not shipped:
         path = scene.source.parent / f"{scene.name}.nc"
     else:
         path = Path.cwd() / f"{scene.name}.nc"
+    factor = scene.terrain.coarsen
+    if factor > 1:
+        path = path.with_name(f"{path.stem}_coarsen{factor}{path.suffix}")
+    return path
+
+
+def _output_path(scene: Scene, output: str | Path | None) -> Path:
+    path = Path(output) if output is not None else default_output(scene)
     if path.suffix.lower() != ".nc":
         raise SceneError(
             f"output {path}: expected a netCDF file name ending in .nc",
@@ -114,6 +151,19 @@ def prepare(
     overrides: Sequence[str] = (),
 ) -> PreparedRun:
     """Check a scene and set up its grid, without running anything.
+
+    Parameters
+    ----------
+    scene : Scene, str, Path or dict
+        As for :func:`run`: a scene, a scene file, a shipped example's name, or a dict.
+    output : str or Path, optional
+        The result file; default :func:`default_output`.
+    overrides : sequence of str
+        ``"section.key=value"`` settings over a scene file or dict.
+
+    Returns
+    -------
+    PreparedRun
 
     Raises
     ------
@@ -227,20 +277,32 @@ def _attributes(prepared: PreparedRun) -> dict[str, Any]:
 
 
 class _Progress:
-    """The progress bar: time simulated, steps, peak speed now, volume in motion."""
+    """The progress bar: time simulated, steps, peak speed now, volume in motion.
 
-    def __init__(self, end_time: float, enabled: bool | None):
+    A run that ends at rest (``stop_at_rest``, the default) usually stops well before
+    ``end_time``, which is only an upper bound: then the bar says so and shows no
+    estimate of the time remaining (it would be one for the whole ``end_time``); a run
+    to ``end_time`` shows the estimate.
+    """
+
+    def __init__(self, end_time: float, enabled: bool | None, stop_at_rest: bool = True):
         from tqdm.auto import tqdm
 
         if enabled is None:
             enabled = sys.stderr.isatty()
+        if stop_at_rest:
+            fmt = (
+                "{l_bar}{bar}| {n:.1f} s simulated, at most {total:.0f} s "
+                "(ends when at rest) [{elapsed}{postfix}]"
+            )
+        else:
+            fmt = "{l_bar}{bar}| {n:.1f}/{total:.0f} s simulated [{elapsed}<{remaining}{postfix}]"
         self.bar = tqdm(
             total=end_time,
             unit="s",
             disable=not enabled,
             dynamic_ncols=True,
-            bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} s simulated "
-            "[{elapsed}<{remaining}{postfix}]",
+            bar_format=fmt,
         )
 
     def update(self, flow, steps: int | None) -> None:
@@ -257,6 +319,48 @@ class _Progress:
 
     def close(self) -> None:
         self.bar.close()
+
+
+class _Sigterm:
+    """While a run goes, SIGTERM stops it like Ctrl-C: :class:`Terminated` is raised.
+
+    So a run ended by a scheduler or ``kill`` closes its result file as interrupted
+    instead of leaving ``status = "running"``. The handler only notes the signal; the run
+    raises at its next output tick (:meth:`check`), never in the middle of writing a
+    snapshot or drawing the progress bar; a second SIGTERM raises at once. Installed only
+    where the default action (end the process on the spot) would apply: in the main
+    thread, and when the caller has no SIGTERM handler of its own.
+    """
+
+    def __init__(self) -> None:
+        self.pending = False
+        self._installed = False
+
+    def __enter__(self) -> _Sigterm:
+        sigterm = getattr(signal, "SIGTERM", None)
+        if (
+            sigterm is not None
+            and threading.current_thread() is threading.main_thread()
+            and signal.getsignal(sigterm) is signal.SIG_DFL
+        ):
+            signal.signal(sigterm, self._handler)
+            self._installed = True
+        return self
+
+    def _handler(self, signum, frame) -> None:
+        if self.pending:
+            raise Terminated("terminated by a second SIGTERM")
+        self.pending = True
+
+    def check(self) -> None:
+        """Raise :class:`Terminated` if SIGTERM arrived."""
+        if self.pending:
+            raise Terminated("terminated by SIGTERM")
+
+    def __exit__(self, *exc) -> None:
+        if self._installed:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            self._installed = False
 
 
 def _steps(flow) -> int | None:
@@ -288,6 +392,15 @@ def run_prepared(
     Returns
     -------
     RunSummary
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C (SIGINT), or as :class:`~runout.scene.errors.Terminated` on SIGTERM
+        (when the caller has no SIGTERM handler of its own): the result file is closed
+        with ``status = "interrupted: ..."`` and keeps every snapshot written so far.
+    runout.depthavg.InstabilityError
+        If the solver blows up; the file keeps what was written until then.
     """
     from runout.scene.results import ResultWriter
 
@@ -323,7 +436,7 @@ def run_prepared(
     # the solver calls back at every multiple of the tick; snapshots every `every` ticks
     every = max(1, math.ceil(interval / (run.end_time / 200.0)))
     tick = interval / every
-    bar = _Progress(run.end_time, progress)
+    bar = _Progress(run.end_time, progress, run.stop_at_rest)
     attrs = _attributes(prepared)
     attrs["release_volume_on_grid"] = held
     writer = ResultWriter(
@@ -337,7 +450,10 @@ def run_prepared(
         compression=scene.output.compression,
     )
 
+    sigterm = _Sigterm()
+
     def on_tick(f) -> None:
+        sigterm.check()
         t = float(f.time)
         k = round(t / interval)
         due = abs(t - k * interval) <= 1e-9 * max(1.0, t)
@@ -349,7 +465,7 @@ def run_prepared(
 
     status = "complete"
     try:
-        with writer:
+        with sigterm, writer:
             try:
                 reached = flow.run_until(
                     run.end_time,
@@ -381,6 +497,7 @@ def run_prepared(
             )
     finally:
         bar.close()
+    sigterm.check()  # a SIGTERM after the last tick: the file is complete, the run stops here
     _write_extras(prepared)
     return summary
 
@@ -431,11 +548,8 @@ def _write_extras(prepared: PreparedRun) -> list[Path]:
         written += export_rasters(
             ds, prepared.output.parent, out.rasters, fmt=out.raster_format, stem=stem
         )
-        import matplotlib.pyplot as plt
-
         for name in out.maps:
-            fig = plot_map(ds, name, path=prepared.output.parent / f"{stem}{name}.png")
-            plt.close(fig)
+            plot_map(ds, name, path=prepared.output.parent / f"{stem}{name}.png")
             written.append(prepared.output.parent / f"{stem}{name}.png")
     return written
 
@@ -453,10 +567,14 @@ def run(
     Parameters
     ----------
     scene : Scene, str, Path or dict
-        A scene, the path of a scene file (TOML), or a dict of its tables.
+        A scene, the path of a scene file (TOML), the name of a shipped example
+        (``"demo"``, see ``runout examples``; a file of that name takes precedence), or a
+        dict of its tables.
     output : str or Path, optional
         The result file; default ``[output] path``, else ``<scene name>.nc`` next to the
-        scene file (or in the current folder for a scene without a file).
+        scene file (in the current folder for a scene without a file or a shipped
+        example); with ``_coarsen<n>`` appended to the stem for a run on coarsened
+        terrain (see :func:`default_output`).
     overrides : sequence of str
         ``"section.key=value"`` settings over a scene file or dict.
     progress : bool, optional
@@ -476,6 +594,9 @@ def run(
         Before any computation, for a scene that cannot run.
     runout.depthavg.InstabilityError
         If the solver blows up; the file keeps what was written until then.
+    KeyboardInterrupt
+        On Ctrl-C, or as :class:`~runout.scene.errors.Terminated` on SIGTERM: the file is
+        closed with ``status = "interrupted: ..."`` and keeps the snapshots written.
     """
     from runout.scene.results import open_result
 
