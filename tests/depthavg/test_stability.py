@@ -161,10 +161,3 @@ def test_bad_input_fails_before_any_step(mutate, kwargs, error, message):
 def test_unknown_rheology_is_rejected():
     with pytest.raises(TypeError, match=r"rheology must be a runout\.rheology model"):
         DepthAveragedFlow(_grid(), "Voellmy")
-
-
-def test_nodata_nodes_may_be_nan_when_closed():
-    grid = _grid()
-    grid.at_node["topographic__elevation"][14] = np.nan
-    grid.status_at_node[14] = grid.BC_NODE_IS_CLOSED
-    DepthAveragedFlow(grid, Frictionless()).run_one_step(0.1)

@@ -1,9 +1,5 @@
-"""Nodes without data (NaN elevation) are accepted by the solver when they are closed.
-
-This is the asserting form of ``tests/depthavg/test_stability.py::
-test_nodata_nodes_may_be_nan_when_closed``, which only ran one step and checked nothing;
-that folder belongs to the solver's owner, so the numbers are checked here.
-"""
+"""Nodes without data (NaN elevation) are accepted by the solver when they are closed
+(this replaces a test of the same name that ran one step and checked nothing)."""
 
 from __future__ import annotations
 
