@@ -10,10 +10,12 @@ halo) are touched, so a step costs what the flow covers.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
+from runout.depthavg import _bounds as B
 from runout.depthavg._mass import (
     mass_update,
     mass_update_serial,
@@ -61,6 +63,59 @@ ACC_STILL_STEPS = 9
 ACC_PEAK_KINETIC = 10
 ACC_THICK_SPEED = 11
 ACC_SIZE = 12
+
+
+class Settings(NamedTuple):
+    """The scalar settings of :func:`advance`, in the order of its ``settings`` array.
+
+    Built on the Python side by name and passed as ``np.array(settings)``; the
+    compiled loop reads each slot through the ``S_*`` index of the same name.
+    """
+
+    dx: float  # x spacing (m)
+    dy: float  # y spacing (m)
+    g: float  # gravity (m/s²)
+    cfl: float  # Courant number of the adaptive step
+    thr: float  # wet threshold (m)
+    theta: float  # limiter θ (order 2)
+    fixed_dt: float  # forced time step (s), 0: adaptive
+    rho: float  # density (kg/m³)
+    arrival: float  # arrival threshold (m)
+    rest_speed: float  # rest speed (m/s), < 0: never stop at rest
+    entrainment: float  # entrainment coefficient (1/m)
+    energy_budget: float  # energy bound of the blow-up guard
+    max_dt: float  # upper bound of the step (s)
+    inflow_end: float  # end of the last hydrograph (s)
+    zmin: float  # lowest core bed (m)
+    order: float  # 1 or 2
+    halo: float  # cells of halo around wet cells (the order)
+    stop_fraction: float  # kinetic-energy fraction that ends a run (0: off)
+    threads: float  # row chunks of the parallel kernels
+    curvature: float  # 1: the centripetal part in the basal normal stress
+    track: float  # 1: count what crosses each face
+
+
+S_DX = 0
+S_DY = 1
+S_G = 2
+S_CFL = 3
+S_THR = 4
+S_THETA = 5
+S_FIXED_DT = 6
+S_RHO = 7
+S_ARRIVAL = 8
+S_REST_SPEED = 9
+S_ENTRAINMENT = 10
+S_ENERGY_BUDGET = 11
+S_MAX_DT = 12
+S_INFLOW_END = 13
+S_ZMIN = 14
+S_ORDER = 15
+S_HALO = 16
+S_STOP_FRACTION = 17
+S_THREADS = 18
+S_CURVATURE = 19
+S_TRACK = 20
 
 
 # -- geometry --------------------------------------------------------------------------
@@ -384,7 +439,7 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, ghosts, parallel=True
         _row_extents_serial(V, lo, hi, ra, rb)
     else:
         for j in range(NY):
-            if j < bounds[0] or j >= bounds[1]:
+            if j < bounds[B.ROW_FIRST] or j >= bounds[B.ROW_END]:
                 ra[j] = 0
                 rb[j] = 0
     gj, gi, sj, si, gtype = ghosts[0], ghosts[1], ghosts[2], ghosts[3], ghosts[4]
@@ -407,7 +462,7 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, ghosts, parallel=True
             else:
                 ra[j] = min(ra[j], i)
                 rb[j] = max(rb[j], i + 1)
-    jmin, jmax, imin, imax = bounds[2], bounds[3], bounds[4], bounds[5]
+    jmin, jmax, imin, imax = bounds[B.JMIN], bounds[B.JMAX], bounds[B.IMIN], bounds[B.IMAX]
     for j in range(NY):
         a, b = 1 << 60, -1
         for k in range(max(0, j - halo), min(NY, j + halo + 1)):
@@ -427,14 +482,14 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, ghosts, parallel=True
                 first = j
             last = j + 1
             count += hi[j] - lo[j]
-            bounds[9] = min(bounds[9], lo[j])
-            bounds[10] = max(bounds[10], hi[j])
+            bounds[B.WIN_I0] = min(bounds[B.WIN_I0], lo[j])
+            bounds[B.WIN_I1] = max(bounds[B.WIN_I1], hi[j])
     if first >= 0:
-        bounds[7] = min(bounds[7], first)
-        bounds[8] = max(bounds[8], last)
-    bounds[0] = max(first, 0)
-    bounds[1] = max(last, 0)
-    bounds[6] = count
+        bounds[B.WIN_J0] = min(bounds[B.WIN_J0], first)
+        bounds[B.WIN_J1] = max(bounds[B.WIN_J1], last)
+    bounds[B.ROW_FIRST] = max(first, 0)
+    bounds[B.ROW_END] = max(last, 0)
+    bounds[B.CELLS] = count
 
 
 @njit(cache=True)
@@ -583,7 +638,7 @@ def _stage(
     held, fac, outflow, DPX, DPY, UX, UY, BX, BY = work
     lo, hi, ra, rb, bounds = active
     NY = V.shape[0]
-    r0, r1 = bounds[0], bounds[1]  # the rows with active cells
+    r0, r1 = bounds[B.ROW_FIRST], bounds[B.ROW_END]  # the rows with active cells
     w0, w1 = max(0, r0 - 2), min(NY, r1 + 2)  # and with the first pass's window
     fill_ghosts(V, PX, PY, ghosts, max(0, r0 - 3), r1 + 3)
     record = not heun_final  # the first stage's source is the accepted state at time t
@@ -665,37 +720,34 @@ def advance(
 ):
     """Advance the state from ``t`` towards ``t_stop``.
 
-    ``settings`` (float64) = dx, dy, g, cfl, thr, theta, fixed_dt, rho, arrival,
-    rest_speed, entrainment, energy_budget, max_dt, inflow_end, zmin, order, halo,
-    stop_fraction, threads, curvature (1: the centripetal part in the basal normal
-    stress), track (1: add what crosses each face to ``fluxes``). threads: the number
-    of row chunks of the parallel kernels (no ``numba.get_num_threads`` in here: a
-    compiled call of it is a dynamic global and would keep this function out of the
-    cache).
+    ``settings`` is ``np.array(Settings(...))`` (float64; see :class:`Settings` for
+    the slots). Its ``threads`` is the number of row chunks of the parallel kernels
+    (no ``numba.get_num_threads`` in here: a compiled call of it is a dynamic global
+    and would keep this function out of the cache).
     Returns ``(t, steps, status)``; ``where`` receives ``(row, column)`` of a failure.
     The state is only committed after a step passed its checks.
     """
-    dx = settings[0]
-    dy = settings[1]
-    g = settings[2]
-    cfl = settings[3]
-    thr = settings[4]
-    theta = settings[5]
-    fixed_dt = settings[6]
-    rho = settings[7]
-    arrival = settings[8]
-    rest_speed = settings[9]
-    entrainment = settings[10]
-    energy_budget = settings[11]
-    max_dt = settings[12]
-    inflow_end = settings[13]
-    zmin = settings[14]
-    order = int(settings[15])
-    halo = int(settings[16])
-    stop_fraction = settings[17]
-    threads = max(1, int(settings[18]))
-    curvature = settings[19] != 0.0
-    track = settings[20] != 0.0
+    dx = settings[S_DX]
+    dy = settings[S_DY]
+    g = settings[S_G]
+    cfl = settings[S_CFL]
+    thr = settings[S_THR]
+    theta = settings[S_THETA]
+    fixed_dt = settings[S_FIXED_DT]
+    rho = settings[S_RHO]
+    arrival = settings[S_ARRIVAL]
+    rest_speed = settings[S_REST_SPEED]
+    entrainment = settings[S_ENTRAINMENT]
+    energy_budget = settings[S_ENERGY_BUDGET]
+    max_dt = settings[S_MAX_DT]
+    inflow_end = settings[S_INFLOW_END]
+    zmin = settings[S_ZMIN]
+    order = int(settings[S_ORDER])
+    halo = int(settings[S_HALO])
+    stop_fraction = settings[S_STOP_FRACTION]
+    threads = max(1, int(settings[S_THREADS]))
+    curvature = settings[S_CURVATURE] != 0.0
+    track = settings[S_TRACK] != 0.0
     # the acceleration term of the CFL rate (cell_measures); none with a fixed step, whose
     # Courant number is then the plain wave rate times dt
     kacc = 0.0 if fixed_dt > 0.0 else 4.0 * g * cfl / min(dx, dy)
@@ -716,9 +768,9 @@ def advance(
         dt = min(dt, max_dt, t_stop - t)
         if t_stop - (t + dt) < 1e-12 * max(1.0, t_stop):
             dt = t_stop - t
-        par = threads > 1 and bounds[6] >= PARALLEL_MIN_CELLS
+        par = threads > 1 and bounds[B.CELLS] >= PARALLEL_MIN_CELLS
         parts = threads if par else 1
-        r0, r1 = bounds[0], bounds[1]  # the rows the stages update and measure
+        r0, r1 = bounds[B.ROW_FIRST], bounds[B.ROW_END]  # the rows the stages update and measure
         # the rest test's finer measures (material crossing faces, new arrivals) only
         # once every thick cell moves slower than rest_speed (they cannot end a run
         # before): no cost while the flow runs
@@ -766,8 +818,8 @@ def advance(
             if gained > 0.0:
                 acc[ACC_ENTRAINED] += gained * cell_area
                 acc[ACC_ENERGY_IN] += energy * cell_area
-                j0 = max(0, bounds[0] - 2)
-                j1 = min(z.shape[0], bounds[1] + 2)
+                j0 = max(0, bounds[B.ROW_FIRST] - 2)
+                j1 = min(z.shape[0], bounds[B.ROW_END] + 2)
                 copy_ghost_geometry((z,), ghosts, j0, j1)
                 face_beds(z, st, zfx, zfy, j0, j1)
                 cell_geometry(z, st, dx, dy, c2, cth, gx, gy, j0, j1)
@@ -809,7 +861,7 @@ def advance(
                 status = AT_REST
                 break
     # the peaks of the last accepted state (each step records its starting state)
-    par = threads > 1 and bounds[6] >= PARALLEL_MIN_CELLS
+    par = threads > 1 and bounds[B.CELLS] >= PARALLEL_MIN_CELLS
     if par:
         record_peaks(state[0], state[1], state[2], cth, gx, gy, st, lo, hi, t, rho, arrival,
                      peaks[0], peaks[1], peaks[2], peaks[3])  # fmt: skip

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from runout.constants import GRAVITY
+from runout.depthavg import _bounds as B
 from runout.depthavg._layout import PAD, build_geometry, build_layout
 from runout.depthavg._measures import cell_measures
 from runout.depthavg._reconstruct import CORE
@@ -83,17 +84,20 @@ class ExchangeMixin:
                 a, b = max(PAD, i - halo), min(NX - PAD, i + halo + 1)
                 if lo[k] >= hi[k]:
                     lo[k], hi[k] = a, b
-                    bounds[6] += b - a
+                    bounds[B.CELLS] += b - a
                 else:
                     grown_lo, grown_hi = min(lo[k], a), max(hi[k], b)
-                    bounds[6] += (grown_hi - grown_lo) - (hi[k] - lo[k])
+                    bounds[B.CELLS] += (grown_hi - grown_lo) - (hi[k] - lo[k])
                     lo[k], hi[k] = grown_lo, grown_hi
-                if bounds[1] <= bounds[0]:
-                    bounds[0], bounds[1] = k, k + 1
+                if bounds[B.ROW_END] <= bounds[B.ROW_FIRST]:
+                    bounds[B.ROW_FIRST], bounds[B.ROW_END] = k, k + 1
                 else:
-                    bounds[0], bounds[1] = min(bounds[0], k), max(bounds[1], k + 1)
-                bounds[7], bounds[8] = min(bounds[7], k), max(bounds[8], k + 1)
-                bounds[9], bounds[10] = min(bounds[9], lo[k]), max(bounds[10], hi[k])
+                    bounds[B.ROW_FIRST] = min(bounds[B.ROW_FIRST], k)
+                    bounds[B.ROW_END] = max(bounds[B.ROW_END], k + 1)
+                bounds[B.WIN_J0] = min(bounds[B.WIN_J0], k)
+                bounds[B.WIN_J1] = max(bounds[B.WIN_J1], k + 1)
+                bounds[B.WIN_I0] = min(bounds[B.WIN_I0], lo[k])
+                bounds[B.WIN_I1] = max(bounds[B.WIN_I1], hi[k])
 
     def _raise_rate(self, rows: NDArray, cols: NDArray) -> None:
         """Raise the CFL rate of the next step to cover cells ``(rows, cols)``."""

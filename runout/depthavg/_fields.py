@@ -14,6 +14,7 @@ import warnings
 import numpy as np
 
 from runout.constants import GRAVITY
+from runout.depthavg import _bounds as B
 from runout.depthavg import _driver as drv
 from runout.depthavg._layout import PAD
 from runout.depthavg._reconstruct import CLOSED, CORE
@@ -129,7 +130,12 @@ class FieldsMixin:
         drv.update_active(
             V, lo, hi, self.order, ra, rb, bounds, self._inflow_arrays()[:2], lay.ghosts
         )
-        bounds[7:11] = (0, V.shape[0], 0, V.shape[1])  # the next write covers the map
+        bounds[B.WIN_J0 : B.WIN_I1 + 1] = (
+            0,
+            V.shape[0],
+            0,
+            V.shape[1],
+        )  # the next write covers the map
         rows = self._rows
         drv.measure(
             self._state,
@@ -198,18 +204,18 @@ class FieldsMixin:
         lay = self._layout
         bounds = self._active[4]
         NY, NX = lay.status.shape
-        j0, j1 = max(int(bounds[7]), PAD), min(int(bounds[8]), NY - PAD)
-        i0, i1 = max(int(bounds[9]), PAD), min(int(bounds[10]), NX - PAD)
+        j0, j1 = max(int(bounds[B.WIN_J0]), PAD), min(int(bounds[B.WIN_J1]), NY - PAD)
+        i0, i1 = max(int(bounds[B.WIN_I0]), PAD), min(int(bounds[B.WIN_I1]), NX - PAD)
         # restart the window from the current active set: the next step changes these
         # cells even where they dry out and leave the set
-        a, b = int(bounds[0]), int(bounds[1])
+        a, b = int(bounds[B.ROW_FIRST]), int(bounds[B.ROW_END])
         lo, hi = self._active[0][a:b], self._active[1][a:b]
         used = lo < hi
         if used.any():
-            bounds[7], bounds[8] = a, b
-            bounds[9], bounds[10] = lo[used].min(), hi[used].max()
+            bounds[B.WIN_J0], bounds[B.WIN_J1] = a, b
+            bounds[B.WIN_I0], bounds[B.WIN_I1] = lo[used].min(), hi[used].max()
         else:
-            bounds[7], bounds[8], bounds[9], bounds[10] = NY, 0, NX, 0
+            bounds[B.WIN_J0], bounds[B.WIN_J1], bounds[B.WIN_I0], bounds[B.WIN_I1] = NY, 0, NX, 0
         if j1 <= j0 or i1 <= i0:
             return
         win = (slice(j0, j1), slice(i0, i1))

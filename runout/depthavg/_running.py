@@ -117,35 +117,35 @@ class RunMixin:
     def _advance(self, target: float, stop_at_rest: bool, bar=None, start: float = 0.0) -> int:
         grid = self._grid
         inflow = self._inflow_arrays()
-        settings = np.array(
-            [
-                grid.dx,
-                grid.dy,
-                GRAVITY,
-                self.cfl,
-                self.wet_threshold,
-                self.limiter_theta,
-                self.fixed_dt or 0.0,
-                self.rheology.density,
-                self.arrival_threshold,
-                self.rest_speed if stop_at_rest else -1.0,
-                self.entrainment_coefficient,
-                self._energy_budget,
-                self.max_dt if not self._inflows else min(self.max_dt, 1.0),
-                self._inflow_end,
-                self._zmin,
-                float(self.order),
-                float(self.order),
-                self.stop_energy_fraction,
-                0.0,  # threads, set below
-                1.0 if self.curvature else 0.0,
-                1.0 if self._tracking else 0.0,
-            ]
-        )
         previous = numba.get_num_threads()
         if self.threads is not None:
             numba.set_num_threads(min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
-        settings[18] = numba.get_num_threads()
+        settings = np.array(
+            drv.Settings(
+                dx=grid.dx,
+                dy=grid.dy,
+                g=GRAVITY,
+                cfl=self.cfl,
+                thr=self.wet_threshold,
+                theta=self.limiter_theta,
+                fixed_dt=self.fixed_dt or 0.0,
+                rho=self.rheology.density,
+                arrival=self.arrival_threshold,
+                rest_speed=self.rest_speed if stop_at_rest else -1.0,
+                entrainment=self.entrainment_coefficient,
+                energy_budget=self._energy_budget,
+                max_dt=self.max_dt if not self._inflows else min(self.max_dt, 1.0),
+                inflow_end=self._inflow_end,
+                zmin=self._zmin,
+                order=float(self.order),
+                halo=float(self.order),
+                stop_fraction=self.stop_energy_fraction,
+                threads=float(numba.get_num_threads()),
+                curvature=1.0 if self.curvature else 0.0,
+                track=1.0 if self._tracking else 0.0,
+            ),
+            dtype=float,
+        )
         try:
             while True:
                 t, steps, status = drv.advance(

@@ -78,6 +78,8 @@ from typing import ClassVar
 import numpy as np
 from landlab import Component, RasterModelGrid
 
+from runout.constants import SOLVER_DEFAULTS as D
+from runout.depthavg import _bounds as B
 from runout.depthavg import _driver as drv
 from runout.depthavg._exchange import ExchangeMixin
 from runout.depthavg._fields import FieldsMixin
@@ -201,18 +203,18 @@ class DepthAveragedFlow(RunMixin, FieldsMixin, InflowMixin, ExchangeMixin, Compo
         grid: RasterModelGrid,
         rheology: Rheology,
         *,
-        cfl: float = 0.4,
-        order: int = 1,
-        wet_threshold: float = 1e-4,
-        arrival_threshold: float = 0.01,
-        entrainment_coefficient: float = 0.0,
+        cfl: float = D.cfl,
+        order: int = D.order,
+        wet_threshold: float = D.wet_threshold,
+        arrival_threshold: float = D.arrival_threshold,
+        entrainment_coefficient: float = D.entrainment_coefficient,
         fixed_dt: float | None = None,
-        rest_speed: float = 1e-3,
-        stop_energy_fraction: float = 0.0,
-        limiter_theta: float = 1.5,
+        rest_speed: float = D.rest_speed,
+        stop_energy_fraction: float = D.stop_energy_fraction,
+        limiter_theta: float = D.limiter_theta,
         max_dt: float = math.inf,
         threads: int | None = None,
-        curvature: bool = True,
+        curvature: bool = D.curvature,
         track_fluxes: bool = False,
     ) -> None:
         if not isinstance(grid, RasterModelGrid):
@@ -320,7 +322,7 @@ class DepthAveragedFlow(RunMixin, FieldsMixin, InflowMixin, ExchangeMixin, Compo
             np.zeros(NY, dtype=np.int64),
             np.zeros(NY),
         )
-        bounds = np.array([0, NY, PAD, NY - PAD, PAD, NX - PAD, 0, 0, NY, 0, NX], dtype=np.int64)
+        bounds = B.new_bounds(NY, NX, PAD)
         self._active = (
             np.zeros(NY, dtype=np.int64),
             np.zeros(NY, dtype=np.int64),
@@ -361,7 +363,7 @@ class DepthAveragedFlow(RunMixin, FieldsMixin, InflowMixin, ExchangeMixin, Compo
         """Volume (m³) of material moving faster than ``rest_speed``."""
         V, PX, PY = self._state
         bounds = self._active[4]
-        j0, j1 = int(bounds[0]), int(bounds[1])
+        j0, j1 = int(bounds[B.ROW_FIRST]), int(bounds[B.ROW_END])
         if j1 <= j0:
             return 0.0
         v = V[j0:j1]

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from runout.constants import SOLVER_DEFAULTS as D
 from runout.scene.errors import SceneError, Table, _is_point
 from runout.scene.synthetic import GENERATORS, SyntheticParameterError, generator_parameters
 
@@ -153,17 +154,17 @@ class RunConfig:
 
     end_time: float = 300.0
     output_interval: float | None = None
-    cfl: float = 0.4
-    order: int = 1
-    wet_threshold: float = 1e-4
-    arrival_threshold: float = 0.01
-    entrainment_coefficient: float = 0.0
+    cfl: float = D.cfl
+    order: int = D.order
+    wet_threshold: float = D.wet_threshold
+    arrival_threshold: float = D.arrival_threshold
+    entrainment_coefficient: float = D.entrainment_coefficient
     erodible_thickness: float | None = None
     erodible_thickness_file: Path | None = None
     stop_at_rest: bool = True
-    rest_speed: float = 1e-3
-    stop_energy_fraction: float = 0.0
-    curvature: bool = True
+    rest_speed: float = D.rest_speed
+    stop_energy_fraction: float = D.stop_energy_fraction
+    curvature: bool = D.curvature
     threads: int | None = None
     boundaries: dict[str, str] = field(default_factory=lambda: dict.fromkeys(SIDES, "open"))
 
@@ -694,17 +695,23 @@ def _rheology(t: Table) -> RheologyConfig:
 
 def _run(t: Table, terrain: TerrainConfig) -> RunConfig:
     t.check_keys(set(RunConfig.__dataclass_fields__) - {"erodible_thickness_file"})
-    end_time = t.number("end_time", 300.0, minimum=0.0, exclusive_minimum=True, unit="s")
+    end_time = t.number(
+        "end_time", RunConfig.end_time, minimum=0.0, exclusive_minimum=True, unit="s"
+    )
     interval = t.number("output_interval", minimum=0.0, exclusive_minimum=True, unit="s")
     if interval is not None and interval > end_time:
         raise t.error("output_interval", f"an interval <= end_time ({end_time:g} s)")
     cfl = t.number(
-        "cfl", 0.4, minimum=0.0, exclusive_minimum=True, maximum=1.0, unit="Courant number"
+        "cfl", D.cfl, minimum=0.0, exclusive_minimum=True, maximum=1.0, unit="Courant number"
     )
-    order = t.integer("order", 1, choices=(1, 2))
-    wet = t.number("wet_threshold", 1e-4, minimum=0.0, exclusive_minimum=True, unit="m")
-    arrival = t.number("arrival_threshold", 0.01, minimum=0.0, exclusive_minimum=True, unit="m")
-    entrain = t.number("entrainment_coefficient", 0.0, minimum=0.0, unit="1/m")
+    order = t.integer("order", D.order, choices=(1, 2))
+    wet = t.number("wet_threshold", D.wet_threshold, minimum=0.0, exclusive_minimum=True, unit="m")
+    arrival = t.number(
+        "arrival_threshold", D.arrival_threshold, minimum=0.0, exclusive_minimum=True, unit="m"
+    )
+    entrain = t.number(
+        "entrainment_coefficient", D.entrainment_coefficient, minimum=0.0, unit="1/m"
+    )
     erodible = None
     erodible_file = None
     if isinstance(t.raw("erodible_thickness"), str):
@@ -716,12 +723,12 @@ def _run(t: Table, terrain: TerrainConfig) -> RunConfig:
             "entrainment_coefficient > 0 needs erodible_thickness (m, or a raster)",
             "entrainment_coefficient",
         )
-    stop = t.boolean("stop_at_rest", True)
-    rest_speed = t.number("rest_speed", 1e-3, minimum=0.0, unit="m/s")
-    curvature = t.boolean("curvature", True)
+    stop = t.boolean("stop_at_rest", RunConfig.stop_at_rest)
+    rest_speed = t.number("rest_speed", D.rest_speed, minimum=0.0, unit="m/s")
+    curvature = t.boolean("curvature", D.curvature)
     stop_fraction = t.number(
         "stop_energy_fraction",
-        0.0,
+        D.stop_energy_fraction,
         minimum=0.0,
         maximum=1.0,
         exclusive_maximum=True,
