@@ -3,8 +3,8 @@
 :class:`runout.depthavg.DepthAveragedFlow` implements it, and so must any model the
 runner drives (the coupled continuum–DEM model included): the runner builds the model,
 adds the inflows, calls :meth:`FlowModel.run_until` with a callback at every snapshot,
-and the writer reads the grid fields (:data:`PEAK_FIELDS`, the thickness and velocities)
-and the volumes.
+and the writer reads the grid fields (:data:`runout.fields.PEAK_FIELDS`, the thickness
+and velocities) and the volumes.
 """
 
 from __future__ import annotations
@@ -12,17 +12,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["PEAK_FIELDS", "FlowModel"]
+from runout.fields import PEAK_FIELDS
 
-PEAK_FIELDS = (
-    "flow__thickness_max",
-    "flow__speed_max",
-    "flow__pressure_max",
-    "flow__arrival_time",
-    "deposit__thickness",
-)
-"""At-node fields a model keeps up to date on its grid, besides ``flow__thickness``,
-``flow__velocity_x``, ``flow__velocity_y`` and ``flow__speed``."""
+__all__ = ["PEAK_FIELDS", "FlowModel"]
 
 
 @runtime_checkable

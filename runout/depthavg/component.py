@@ -88,6 +88,7 @@ from runout.depthavg._reconstruct import CORE
 from runout.depthavg._running import RunMixin
 from runout.depthavg._sources import InflowMixin
 from runout.depthavg._stage import PARAMETER_SLOTS
+from runout.fields import FIELDS
 from runout.rheology import Rheology
 
 __all__ = ["DepthAveragedFlow"]
@@ -175,27 +176,20 @@ class DepthAveragedFlow(RunMixin, FieldsMixin, InflowMixin, ExchangeMixin, Compo
     _unit_agnostic = False
     _cite_as = ""
     _info: ClassVar[dict] = {
-        "topographic__elevation": _field_doc("m", "Bed elevation", intent="inout"),
-        "flow__thickness": _field_doc("m", "Flow thickness measured normal to the bed", "inout"),
-        "flow__velocity_x": _field_doc(
-            "m/s", "Map x component of the depth-averaged bed-parallel velocity", "inout", True
-        ),
-        "flow__velocity_y": _field_doc(
-            "m/s", "Map y component of the depth-averaged bed-parallel velocity", "inout", True
-        ),
-        "flow__speed": _field_doc("m/s", "Depth-averaged speed along the bed"),
-        "flow__thickness_max": _field_doc("m", "Peak flow thickness"),
-        "flow__speed_max": _field_doc(
-            "m/s", "Peak speed along the bed where the thickness reached the arrival threshold"
-        ),
-        "flow__pressure_max": _field_doc(
-            "Pa", "Peak dynamic pressure rho v^2 where the thickness reached the arrival threshold"
-        ),
-        "flow__arrival_time": _field_doc("s", "First time the thickness exceeds the threshold"),
-        "deposit__thickness": _field_doc("m", "Thickness of the material left at the end"),
-        "erodible__thickness": _field_doc(
-            "m", "Bed-normal thickness of the erodible layer", "inout", True
-        ),
+        name: _field_doc(FIELDS[name].landlab_units, FIELDS[name].doc, intent, optional)
+        for name, intent, optional in (
+            ("topographic__elevation", "inout", False),
+            ("flow__thickness", "inout", False),
+            ("flow__velocity_x", "inout", True),
+            ("flow__velocity_y", "inout", True),
+            ("flow__speed", "out", False),
+            ("flow__thickness_max", "out", False),
+            ("flow__speed_max", "out", False),
+            ("flow__pressure_max", "out", False),
+            ("flow__arrival_time", "out", False),
+            ("deposit__thickness", "out", False),
+            ("erodible__thickness", "inout", True),
+        )
     }
 
     def __init__(

@@ -7,18 +7,13 @@ from pathlib import Path
 
 import numpy as np
 
+from runout.fields import EXPORTABLE_FIELDS
 from runout.scene.raster import Raster, write_raster
 
 __all__ = ["EXPORTABLE", "check_fields", "export_rasters", "exportable_fields", "field_raster"]
 
-EXPORTABLE = (
-    "flow__thickness_max",
-    "flow__speed_max",
-    "flow__pressure_max",
-    "flow__arrival_time",
-    "deposit__thickness",
-    "topographic__elevation",
-)
+EXPORTABLE = EXPORTABLE_FIELDS
+"""Fields a result exports as rasters (:data:`runout.fields.EXPORTABLE_FIELDS`)."""
 
 
 def exportable_fields(ds) -> list[str]:

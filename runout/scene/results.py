@@ -33,33 +33,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from runout.fields import FIELDS, PEAK_FIELDS, cf_attributes
+
 __all__ = ["FIELD_ATTRS", "MASS_BALANCE", "ResultWriter", "open_result"]
 
-FIELD_ATTRS: dict[str, dict[str, str]] = {
-    "topographic__elevation": {
-        "units": "m",
-        "long_name": "terrain elevation",
-        "standard_name": "surface_altitude",
-    },
-    "release__thickness": {"units": "m", "long_name": "release thickness (bed-normal)"},
-    "flow__thickness": {"units": "m", "long_name": "flow thickness (bed-normal)"},
-    "flow__speed": {"units": "m s-1", "long_name": "flow speed along the bed"},
-    "flow__velocity_x": {"units": "m s-1", "long_name": "flow velocity, x (east) component"},
-    "flow__velocity_y": {"units": "m s-1", "long_name": "flow velocity, y (north) component"},
-    "flow__thickness_max": {"units": "m", "long_name": "peak flow thickness (bed-normal)"},
-    "flow__speed_max": {"units": "m s-1", "long_name": "peak flow speed"},
-    "flow__pressure_max": {"units": "Pa", "long_name": "peak flow pressure (rho v^2)"},
-    "flow__arrival_time": {"units": "s", "long_name": "arrival time of the flow front"},
-    "deposit__thickness": {"units": "m", "long_name": "deposit thickness (bed-normal)"},
-}
-"""CF attributes of the fields of a result file."""
+FIELD_ATTRS: dict[str, dict[str, str]] = {name: cf_attributes(name) for name in FIELDS}
+"""CF attributes of the fields of a result file (from :data:`runout.fields.FIELDS`)."""
 
-PEAKS = (
-    "flow__thickness_max",
-    "flow__speed_max",
-    "flow__pressure_max",
-    "flow__arrival_time",
-)
+PEAKS = tuple(name for name in PEAK_FIELDS if name != "deposit__thickness")
 
 MASS_BALANCE = {
     "volume_in_domain": ("in_domain", "volume of material in the domain"),

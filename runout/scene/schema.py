@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from runout.constants import SOLVER_DEFAULTS as D
+from runout.fields import PEAK_FIELDS, SNAPSHOT_FIELDS
 from runout.scene.errors import SceneError, Table, _is_point
 from runout.scene.synthetic import GENERATORS, SyntheticParameterError, generator_parameters
 
@@ -56,18 +57,6 @@ __all__ = [
     "parse_override",
     "parse_scene",
 ]
-
-SNAPSHOT_FIELDS = ("flow__thickness", "flow__speed", "flow__velocity_x", "flow__velocity_y")
-"""At-node fields that ``[output] fields`` may stream at every snapshot."""
-
-PEAK_FIELDS = (
-    "flow__thickness_max",
-    "flow__speed_max",
-    "flow__pressure_max",
-    "flow__arrival_time",
-    "deposit__thickness",
-)
-"""Fields without a time dimension, always in the result (``[output] rasters`` exports them)."""
 
 RESERVED_SECTIONS = {
     "dem": "the DEM zones of the continuum–DEM coupling",
