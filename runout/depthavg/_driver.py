@@ -419,6 +419,17 @@ _row_extents, _row_extents_serial = parallel_and_serial(_row_extents_kernel)
 
 
 @njit(cache=True)
+def _occupy(ra, rb, j, i):
+    """Widen row ``j``'s occupied columns ``ra[j]:rb[j]`` to hold column ``i``."""
+    if ra[j] >= rb[j]:
+        ra[j] = i
+        rb[j] = i + 1
+    else:
+        ra[j] = min(ra[j], i)
+        rb[j] = max(rb[j], i + 1)
+
+
+@njit(cache=True)
 def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, ghosts, parallel=True, scan=True):
     """Active columns: cells holding material, widened by ``halo`` in x and y.
 
@@ -445,23 +456,11 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, ghosts, parallel=True
     gj, gi, sj, si, gtype = ghosts[0], ghosts[1], ghosts[2], ghosts[3], ghosts[4]
     for m in range(gj.size):
         if gtype[m] == LOOPED and V[sj[m], si[m]] > 0.0:
-            j, i = gj[m], gi[m]
-            if ra[j] >= rb[j]:
-                ra[j] = i
-                rb[j] = i + 1
-            else:
-                ra[j] = min(ra[j], i)
-                rb[j] = max(rb[j], i + 1)
+            _occupy(ra, rb, gj[m], gi[m])
     nj, ni = inflow[0], inflow[1]
     for m in range(nj.size):
-        j, i = nj[m], ni[m]
-        if V[j, i] > 0.0:
-            if ra[j] >= rb[j]:
-                ra[j] = i
-                rb[j] = i + 1
-            else:
-                ra[j] = min(ra[j], i)
-                rb[j] = max(rb[j], i + 1)
+        if V[nj[m], ni[m]] > 0.0:
+            _occupy(ra, rb, nj[m], ni[m])
     jmin, jmax, imin, imax = bounds[B.JMIN], bounds[B.JMAX], bounds[B.IMIN], bounds[B.IMAX]
     for j in range(NY):
         a, b = 1 << 60, -1

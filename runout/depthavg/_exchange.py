@@ -317,15 +317,8 @@ class ExchangeMixin:
         """
         self._sync_in()
         grid = self._grid
+        self._check_elevation(grid.status_at_node, "update_topography: ")
         z = np.asarray(grid.at_node["topographic__elevation"])
-        closed = np.asarray(grid.status_at_node) == grid.BC_NODE_IS_CLOSED
-        bad = ~np.isfinite(z) & ~closed
-        if np.any(bad):
-            node = int(np.flatnonzero(bad)[0])
-            raise ValueError(
-                f"update_topography: topographic__elevation is not finite at {int(bad.sum())} "
-                f"node(s) that are not closed (first: node {node})"
-            )
         self._geometry = build_geometry(self._layout, z, grid.dx, grid.dy)
         self._after_geometry_change()
 
@@ -349,13 +342,8 @@ class ExchangeMixin:
                 f"update_boundaries: {ids.size} node(s) that are no longer core hold material "
                 f"(first: {ids[:5].tolist()}); remove it with remove_material first"
             )
+        self._check_elevation(status, "update_boundaries: ")
         z = np.asarray(grid.at_node["topographic__elevation"])
-        bad = ~np.isfinite(z) & (status != grid.BC_NODE_IS_CLOSED)
-        if np.any(bad):
-            raise ValueError(
-                "update_boundaries: topographic__elevation is not finite at "
-                f"{int(bad.sum())} node(s) that are not closed"
-            )
         for a in self._state:  # ghost copies are not material: new core nodes start empty
             a[~was_core] = 0.0
         self._layout = build_layout(grid)

@@ -53,18 +53,23 @@ class FieldsMixin:
         if not max_dt > 0.0:
             bad("max_dt", max_dt, "> 0 s")
 
-    def _check_inputs(self) -> None:
+    def _check_elevation(self, status: np.ndarray, what: str = "") -> None:
+        """Refuse non-finite elevations on nodes of ``status`` that are not closed."""
         grid = self._grid
-        closed = np.asarray(grid.status_at_node) == grid.BC_NODE_IS_CLOSED
-        z = grid.at_node["topographic__elevation"]
-        bad = ~np.isfinite(z) & ~closed
+        z = np.asarray(grid.at_node["topographic__elevation"])
+        bad = ~np.isfinite(z) & (np.asarray(status) != grid.BC_NODE_IS_CLOSED)
         if np.any(bad):
             node = int(np.flatnonzero(bad)[0])
             raise ValueError(
-                f"topographic__elevation is not finite at {int(bad.sum())} node(s) that are not "
-                f"closed (first: node {node} at x={grid.x_of_node[node]:g}, "
-                f"y={grid.y_of_node[node]:g}); close nodata nodes before building the solver"
+                f"{what}topographic__elevation is not finite at {int(bad.sum())} node(s) "
+                f"that are not closed (first: node {node} at x={grid.x_of_node[node]:g}, "
+                f"y={grid.y_of_node[node]:g}); close nodata nodes first"
             )
+
+    def _check_inputs(self) -> None:
+        grid = self._grid
+        closed = np.asarray(grid.status_at_node) == grid.BC_NODE_IS_CLOSED
+        self._check_elevation(grid.status_at_node)
         h = grid.at_node["flow__thickness"]
         self._check_thickness(h, closed)
         for name in ("flow__velocity_x", "flow__velocity_y"):

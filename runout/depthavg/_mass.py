@@ -246,28 +246,25 @@ def track_fluxes(j, la, lb, w, XM, YM, held, fac, ADX, ADY, UX, UY, fluxes):
     NY = YM.shape[0] + 1
     for i in range(la, lb):
         a, k_here = held[j, i], fac[j, i]
-        f = XM[j, i]
-        if f != 0.0:
-            use, fk, _ = _limited_flux(f, k_here, fac[j, i + 1], a, held[j, i + 1], ADX[j, i],
-                                       1.0)  # fmt: skip
-            if use:
-                q = w * fk
-                d = i if fk > 0.0 else i + 1
-                XV[j, i] += q
-                XU[j, i] += q * UX[j, d]
-                XW[j, i] += q * UY[j, d]
-        if j + 1 >= NY:
-            continue
-        f = YM[j, i]
-        if f != 0.0:
-            use, fk, _ = _limited_flux(f, k_here, fac[j + 1, i], a, held[j + 1, i], ADY[j, i],
-                                       1.0)  # fmt: skip
-            if use:
-                q = w * fk
-                d = j if fk > 0.0 else j + 1
-                YV[j, i] += q
-                YU[j, i] += q * UX[d, i]
-                YW[j, i] += q * UY[d, i]
+        use, fk, _ = _limited_flux(XM[j, i], k_here, fac[j, i + 1], a, held[j, i + 1],
+                                   ADX[j, i], 1.0)  # fmt: skip
+        d = i if fk > 0.0 else i + 1
+        _add_crossing(use, w * fk, UX[j, d], UY[j, d], XV, XU, XW, j, i)
+        if j + 1 < NY:
+            use, fk, _ = _limited_flux(YM[j, i], k_here, fac[j + 1, i], a, held[j + 1, i],
+                                       ADY[j, i], 1.0)  # fmt: skip
+            d = j if fk > 0.0 else j + 1
+            _add_crossing(use, w * fk, UX[d, i], UY[d, i], YV, YU, YW, j, i)
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
+def _add_crossing(use, q, ux, uy, AV, AU, AW, j, i):
+    """Add volume ``q`` (per unit face length) crossing face ``[j, i]`` at velocity
+    ``(ux, uy)`` to the face's counters, if the face carries mass (``use``)."""
+    if use:
+        AV[j, i] += q
+        AU[j, i] += q * ux
+        AW[j, i] += q * uy
 
 
 @njit(cache=True, error_model="numpy")

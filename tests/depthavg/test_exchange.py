@@ -40,13 +40,17 @@ def _state(grid):
                                                 "flow__velocity_y")}  # fmt: skip
 
 
-def test_remove_then_add_back_is_a_round_trip():
+def _moving_layer():
+    """A layer 1 s after its release on the plane, nodes in its middle and their state."""
     grid = _plane()
     grid.at_node["flow__thickness"][_box(grid, 4, 14, 5, 15)] = 1.0
     flow = DepthAveragedFlow(grid, _voellmy())
     flow.run_one_step(1.0)
-    nodes = _box(grid, 6, 12, 7, 13)
-    before = _state(grid)
+    return grid, flow, _box(grid, 6, 12, 7, 13), _state(grid)
+
+
+def test_remove_then_add_back_is_a_round_trip():
+    grid, flow, nodes, before = _moving_layer()
     total = flow.total_volume()
     volume, momentum = flow.remove_material(nodes)
     assert volume.shape == (nodes.size,) and momentum.shape == (nodes.size, 2)
@@ -64,12 +68,7 @@ def test_remove_then_add_back_is_a_round_trip():
 
 
 def test_fractional_removal_keeps_the_velocity():
-    grid = _plane()
-    grid.at_node["flow__thickness"][_box(grid, 4, 14, 5, 15)] = 1.0
-    flow = DepthAveragedFlow(grid, _voellmy())
-    flow.run_one_step(1.0)
-    nodes = _box(grid, 6, 12, 7, 13)
-    before = _state(grid)
+    grid, flow, nodes, before = _moving_layer()
     volume, _ = flow.remove_material(nodes, fraction=0.25)
     h = grid.at_node["flow__thickness"][nodes]
     np.testing.assert_allclose(h, 0.75 * before["flow__thickness"][nodes], rtol=1e-13)
