@@ -1,1 +1,11 @@
-"""Ensembles, hazard maps and calibration."""
+"""Ensembles on dask.distributed, hazard maps, rheology comparisons and back-analysis.
+
+>>> from runout.hazard import Ensemble
+>>> ens = Ensemble("inclined_plane", sweep={"rheology.friction_angle": [18.0, 22.0]})
+>>> len(ens), ens.parameter_names
+(2, ['rheology.friction_angle'])
+"""
+
+from runout.hazard.ensemble import Ensemble, Scenario, open_ensemble, read_manifest, warm_cache
+
+__all__ = ["Ensemble", "Scenario", "open_ensemble", "read_manifest", "warm_cache"]
