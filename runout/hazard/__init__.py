@@ -7,5 +7,33 @@
 """
 
 from runout.hazard.ensemble import Ensemble, Scenario, open_ensemble, read_manifest, warm_cache
+from runout.hazard.maps import (
+    SWISS_DEBRIS_FLOW,
+    Condition,
+    IntensityClass,
+    IntensityTable,
+    class_probability,
+    class_with_probability,
+    exceedance,
+    intensity,
+    quantiles,
+    zoning,
+)
 
-__all__ = ["Ensemble", "Scenario", "open_ensemble", "read_manifest", "warm_cache"]
+__all__ = [
+    "SWISS_DEBRIS_FLOW",
+    "Condition",
+    "Ensemble",
+    "IntensityClass",
+    "IntensityTable",
+    "Scenario",
+    "class_probability",
+    "class_with_probability",
+    "exceedance",
+    "intensity",
+    "open_ensemble",
+    "quantiles",
+    "read_manifest",
+    "warm_cache",
+    "zoning",
+]
