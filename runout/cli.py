@@ -11,7 +11,13 @@
 ``runout examples``
     the scenes that ship with runout (``--copy DIR`` to get editable copies);
 ``runout demo``
-    a debris flow down a channel onto a fan, its maps, and the rheology figure.
+    a debris flow down a channel onto a fan, its maps, and the rheology figure;
+``runout ensemble SCENE.toml``
+    an ensemble of scenarios (sweeps, Latin-hypercube samples) on dask.distributed;
+``runout hazard DIR``
+    hazard maps (exceedance, quantiles, intensity classes) of an ensemble;
+``runout compare SCENE.toml``
+    the same scene under several rheologies, side by side.
 
 Exit status: 0 on success, 2 for a scene or file that cannot be used, 3 when the
 solver goes unstable, 130 when interrupted (Ctrl-C), 143 when terminated (SIGTERM); an
@@ -489,6 +495,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_run_options(demo)
     demo.set_defaults(func=_cmd_demo)
+
+    from runout.hazard.cli import add_commands
+
+    add_commands(sub)  # ensemble, hazard, compare
     return parser
 
 
