@@ -6,6 +6,8 @@
 (2, ['rheology.friction_angle'])
 """
 
+from runout.hazard.calibrate import CalibrationResult, Observation, calibrate, metrics
+from runout.hazard.compare import compare
 from runout.hazard.ensemble import Ensemble, Scenario, open_ensemble, read_manifest, warm_cache
 from runout.hazard.maps import (
     SWISS_DEBRIS_FLOW,
@@ -22,15 +24,20 @@ from runout.hazard.maps import (
 
 __all__ = [
     "SWISS_DEBRIS_FLOW",
+    "CalibrationResult",
     "Condition",
     "Ensemble",
     "IntensityClass",
     "IntensityTable",
+    "Observation",
     "Scenario",
+    "calibrate",
     "class_probability",
     "class_with_probability",
+    "compare",
     "exceedance",
     "intensity",
+    "metrics",
     "open_ensemble",
     "quantiles",
     "read_manifest",

@@ -1,0 +1,73 @@
+"""Back-analysis recovers a known friction coefficient from an outline made by the solver."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from runout.hazard.calibrate import Observation, calibrate, metrics
+from runout.scene.results import open_result
+from runout.scene.runner import prepare, run_prepared
+
+SCENE = {
+    "terrain": {"synthetic": "inclined_plane", "spacing": 8.0},
+    "release": {"polygons": [[[10, 35], [40, 35], [40, 65], [10, 65]]], "thickness": 2.0},
+    "rheology": {"model": "Voellmy", "friction_coefficient": 0.3, "turbulence_coefficient": 500.0},
+    "run": {"end_time": 30.0, "output_interval": 5.0, "threads": 1},
+}
+TRUE = 0.36
+
+
+def test_metrics_by_hand():
+    sim = np.array([[1, 1, 0], [1, 0, 0]], dtype=bool)
+    obs = np.array([[1, 0, 0], [1, 1, 1]], dtype=bool)
+    m = metrics(sim, obs, cell_area=2.0, alpha=1.0, beta=2.0)
+    assert (m["tp"], m["fp"], m["fn"]) == (4.0, 2.0, 4.0)
+    assert m["csi"] == pytest.approx(2 / 5)
+    assert m["f1"] == pytest.approx(4 / 7)
+    assert m["tversky"] == pytest.approx(2 / (2 + 1 + 4))
+    assert m["conservativeness"] == pytest.approx(3 / 4)
+
+
+@pytest.fixture(scope="module")
+def observed(tmp_path_factory, warm):
+    folder = tmp_path_factory.mktemp("observed")
+    scene = {**SCENE, "rheology": {**SCENE["rheology"], "friction_coefficient": TRUE}}
+    run_prepared(prepare(scene, output=folder / "event.nc"), progress=False)
+    with open_result(folder / "event.nc") as ds:
+        mask = ds["flow__thickness_max"].values > 0.1
+        far = (ds.attrs["summary_farthest_point_x"], ds.attrs["summary_farthest_point_y"])
+    return mask, far
+
+
+def test_calibrate_recovers_the_friction_coefficient(observed, tmp_path):
+    mask, far = observed
+    result = calibrate(
+        SCENE,
+        Observation(mask=mask, runout_point=far),
+        {"rheology.friction_coefficient": (0.2, 0.6)},
+        objective="csi",
+        budget=30,
+        directory=tmp_path,
+    )
+    mu = result.best["rheology.friction_coefficient"]
+    assert abs(mu - TRUE) / TRUE < 0.10, mu
+    assert result.objective < 0.05
+    assert len(result.evaluations) >= 20
+    assert all("csi" in e and "runout_distance" in e for e in result.evaluations)
+    fig = result.plot(tmp_path / "objective.png")
+    assert (tmp_path / "objective.png").is_file() and fig is not None
+
+
+def test_latin_hypercube_search(observed, tmp_path):
+    mask, _ = observed
+    result = calibrate(
+        SCENE,
+        mask,
+        {"rheology.friction_coefficient": (0.2, 0.6)},
+        method="lhs",
+        budget=10,
+        directory=tmp_path,
+    )
+    assert len(result.evaluations) == 10
+    assert abs(result.best["rheology.friction_coefficient"] - TRUE) / TRUE < 0.10
