@@ -49,13 +49,14 @@ def _cmd_ensemble(args: argparse.Namespace) -> int:
     if sample and not args.n:
         _error("--sample needs --n, the number of Latin-hypercube points")
         return 2
+    seed = args.seed if args.seed is not None or not (sweep or sample) else 0
     try:
         ens = Ensemble(
             args.scene,
             sweep=sweep or None,
             sample=sample or None,
             n=args.n,
-            seed=args.seed,
+            seed=seed,
             overrides=list(args.set or []),
         )
     except (SceneError, ValueError, TypeError) as exc:
@@ -184,7 +185,12 @@ def add_commands(sub) -> None:
         help="sample a key uniformly in [low, high) by Latin hypercube (with --n)",
     )
     ens.add_argument("--n", type=int, help="number of sample points")
-    ens.add_argument("--seed", type=int, default=0, help="seed of the sample (default 0)")
+    ens.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed of the sample (default: the scene's [ensemble] seed, else 0)",
+    )
     ens.add_argument("--scheduler", metavar="ADDR", help="dask scheduler address")
     ens.add_argument(
         "--workers",

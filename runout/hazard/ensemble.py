@@ -133,7 +133,9 @@ class Ensemble:
         The scene: a scene file, a shipped example's name, a dict of tables, or a
         :class:`~runout.scene.schema.Scene` read from a file or text.
     sweep : dict, optional
-        ``{key: [values]}``: the full-factorial product of the values.
+        ``{key: [values]}``: the full-factorial product of the values. Without
+        ``sweep``, ``sample`` and ``vary`` the scene's ``[ensemble]`` table (if any)
+        gives the sweep, the sample, ``n`` and ``seed``.
     sample : dict, optional
         ``{key: (low, high) or a scipy.stats distribution}``: ``n`` points of a Latin
         hypercube (:class:`scipy.stats.qmc.LatinHypercube`, seeded), uniform in
@@ -181,6 +183,8 @@ class Ensemble:
         retry_failed: bool = True,
     ):
         self.source, self.base_dir = _source(scene)
+        if sweep is None and sample is None and vary is None:
+            sweep, sample, n, seed = _from_scene(self.source, self.base_dir, n, seed)
         self.overrides = tuple(overrides) + (
             (f"run.threads={int(threads)}",) if threads is not None else ()
         )
@@ -533,6 +537,24 @@ def _check_grids(folder: Path, names: Sequence[str]) -> None:
 
 
 # -- helpers -----------------------------------------------------------------------------
+def _from_scene(source: Any, base_dir: str | None, n: int | None, seed: int | None):
+    """The sweep, sample, n and seed of the scene's ``[ensemble]`` table (the arguments
+    ``n`` and ``seed``, when given, win); Nones if the scene has none."""
+    from runout.hazard._client import _resolve
+
+    try:
+        config = _resolve(source, [], base_dir).ensemble
+    except Exception:  # an unreadable scene fails per scenario, with its message
+        config = None
+    if config is None:
+        return None, None, n, seed
+    sweep = {key: list(values) for key, values in config.sweep} or None
+    sample = {key: bounds for key, bounds in config.sample} or None
+    n = n if n is not None else config.n
+    seed = seed if seed is not None else (config.seed if config.seed is not None else 0)
+    return sweep, sample, n, seed
+
+
 def _source(scene: Any) -> tuple[Any, str | None]:
     from runout.scene.schema import Scene
 

@@ -19,6 +19,7 @@ from runout.constants import SOLVER_DEFAULTS as D
 __all__ = [
     "BOUNDARY_KINDS",
     "SIDES",
+    "EnsembleConfig",
     "InflowConfig",
     "OutputConfig",
     "ProfileConfig",
@@ -142,6 +143,21 @@ class OutputConfig:
 
 
 @dataclass(frozen=True)
+class EnsembleConfig:
+    """``[ensemble]``: the scenarios :class:`runout.hazard.Ensemble` makes of the scene.
+
+    ``sweep`` maps scene keys (``"section.key"``) to the values of a full-factorial
+    sweep; ``sample`` maps keys to ``(low, high)`` ranges of an ``n``-point Latin
+    hypercube (seeded by ``seed``). A plain run of the scene ignores the table.
+    """
+
+    sweep: tuple[tuple[str, tuple[Any, ...]], ...] = ()
+    sample: tuple[tuple[str, tuple[float, float]], ...] = ()
+    n: int | None = None
+    seed: int | None = None
+
+
+@dataclass(frozen=True)
 class Scene:
     """A validated scene: what to run and where to write it.
 
@@ -155,6 +171,7 @@ class Scene:
     rheology: RheologyConfig
     run: RunConfig = field(default_factory=RunConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    ensemble: EnsembleConfig | None = None
     name: str = "scene"
     description: str = ""
     source: Path | None = None

@@ -1,9 +1,10 @@
 """Scene files: TOML validated into frozen dataclasses.
 
 A scene has the tables ``[terrain]``, ``[release]``, ``[rheology]``, ``[run]``,
-``[output]`` and an optional ``[scene]`` (name and description). ``[dem]`` and
-``[ensemble]`` are reserved for the DEM coupling and for ensembles and refused until
-those land. Every key is checked: a wrong type, a value out of range, a missing file
+``[output]``, an optional ``[scene]`` (name and description) and an optional
+``[ensemble]`` (the sweep and sample :class:`runout.hazard.Ensemble` makes of it; a
+plain run ignores it). ``[dem]`` is reserved for the DEM coupling and refused until
+that lands. Every key is checked: a wrong type, a value out of range, a missing file
 or an unknown key raises :class:`~runout.scene.errors.SceneError` naming the file,
 the key, the value and what was expected. Relative paths are relative to the scene
 file. The README's "Scene files" section lists every key and its default.
@@ -39,6 +40,7 @@ from runout.fields import PEAK_FIELDS, SNAPSHOT_FIELDS
 from runout.scene.config import (
     BOUNDARY_KINDS,
     SIDES,
+    EnsembleConfig,
     InflowConfig,
     OutputConfig,
     ProfileConfig,
@@ -54,6 +56,7 @@ from runout.scene.synthetic import GENERATORS, SyntheticParameterError, generato
 __all__ = [
     "RESERVED_SECTIONS",
     "SNAPSHOT_FIELDS",
+    "EnsembleConfig",
     "InflowConfig",
     "OutputConfig",
     "ProfileConfig",
@@ -70,7 +73,6 @@ __all__ = [
 
 RESERVED_SECTIONS = {
     "dem": "the DEM zones of the continuum–DEM coupling",
-    "ensemble": "ensembles of runs (runout.hazard)",
 }
 """Sections that later work fills; a scene that has one is refused, not silently run without it."""
 
@@ -204,7 +206,7 @@ def _parse(data, text, base, label, source, overrides) -> Scene:
                 key=key,
                 source=label,
             )
-    known = {"scene", "terrain", "release", "rheology", "run", "output"}
+    known = {"scene", "terrain", "release", "rheology", "run", "output", "ensemble"}
     for key in data:
         if key not in known:
             import difflib
@@ -234,12 +236,14 @@ def _parse(data, text, base, label, source, overrides) -> Scene:
     rheology = _rheology(table("rheology"))
     run = _run(table("run"), terrain)
     output = _output(table("output"), source, name)
+    ensemble = _ensemble(table("ensemble")) if "ensemble" in data else None
     return Scene(
         terrain=terrain,
         release=release,
         rheology=rheology,
         run=run,
         output=output,
+        ensemble=ensemble,
         name=name,
         description=description,
         source=source.resolve() if source else None,
@@ -634,3 +638,51 @@ def _names(t: Table, key: str, allowed: Sequence[str], default: tuple[str, ...])
         if v not in allowed:
             raise t.error(key, expected, v)
     return tuple(dict.fromkeys(value))
+
+
+ENSEMBLE_SECTIONS = ("terrain", "release", "rheology", "run")
+"""The sections whose keys an ``[ensemble]`` may vary."""
+
+
+def _scene_key(t: Table, table: str, key: str) -> str:
+    section, _, name = key.partition(".")
+    if section not in ENSEMBLE_SECTIONS or not name:
+        raise t.fail(
+            f"{key!r}: a scene key 'section.key' of "
+            + ", ".join(f"[{s}]" for s in ENSEMBLE_SECTIONS)
+            + ' (quote it in TOML: "rheology.friction_coefficient" = ...)',
+            f"{table}.{key}",
+        )
+    return key
+
+
+def _ensemble(t: Table) -> EnsembleConfig:
+    t.check_keys({"sweep", "sample", "n", "seed"})
+    sweep: list[tuple[str, tuple[Any, ...]]] = []
+    table = t.table("sweep")
+    if table is not None:
+        for key, values in table.data.items():
+            _scene_key(t, "sweep", key)
+            if not isinstance(values, list) or not values:
+                raise table.error(key, "a non-empty list of values", values)
+            sweep.append((key, tuple(values)))
+            table.raw(key)
+    sample: list[tuple[str, tuple[float, float]]] = []
+    table = t.table("sample")
+    if table is not None:
+        for key in list(table.data):
+            _scene_key(t, "sample", key)
+            bounds = table.numbers(key, min_length=2, increasing=True)
+            if bounds is None or len(bounds) != 2:
+                raise table.error(key, "[low, high] with low < high")
+            sample.append((key, (float(bounds[0]), float(bounds[1]))))
+    n = t.integer("n", None, minimum=1)  # type: ignore[arg-type]
+    seed = t.integer("seed", None, minimum=0)  # type: ignore[arg-type]
+    if sample and n is None:
+        raise t.fail("a sample needs n, the number of Latin-hypercube points", "n")
+    if n is not None and not sample:
+        raise t.fail("n is the number of sample points; give a [ensemble.sample]", "n")
+    if not sweep and not sample:
+        raise t.fail("give a [ensemble.sweep] or a [ensemble.sample] (or both)")
+    t.finish()
+    return EnsembleConfig(sweep=tuple(sweep), sample=tuple(sample), n=n, seed=seed)

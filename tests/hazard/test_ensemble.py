@@ -199,3 +199,27 @@ def test_open_refuses_different_grids(tmp_path, warm):
     ens.run(None, directory=tmp_path)
     with pytest.raises(ValueError, match="grids differ"):
         ens.open()
+
+
+def test_the_scene_ensemble_table_gives_the_scenarios(tmp_path):
+    """Without sweep or sample arguments, the scene's [ensemble] table makes the list:
+    the same scenarios as the same sweep and sample given as arguments."""
+    from runout.scene import load_scene
+
+    text = load_scene(SCENE).text + (
+        '\n[ensemble]\nsweep = { "rheology.friction_angle" = [18.0, 22.0] }\n'
+        'sample = { "release.thickness" = [1.0, 3.0] }\nn = 3\nseed = 5\n'
+    )
+    path = tmp_path / "scene.toml"
+    path.write_text(text)
+    from_table = Ensemble(str(path), overrides=SMALL)
+    from_arguments = Ensemble(
+        str(path),
+        sweep={"rheology.friction_angle": [18.0, 22.0]},
+        sample={"release.thickness": (1.0, 3.0)},
+        n=3,
+        seed=5,
+        overrides=SMALL,
+    )
+    assert len(from_table) == 6
+    assert [s.name for s in from_table] == [s.name for s in from_arguments]

@@ -163,7 +163,25 @@ BAD = [
     ({"output.maps": 'maps = ["flow__speed"]'}, "output.maps", "flow__speed_max"),
     ({"output.raster_format": 'raster_format = "png"'}, "output.raster_format", "'asc'"),
     ({"dem.zones": "zones = []"}, "dem", "not yet supported"),
-    ({"ensemble.members": "members = 10"}, "ensemble", "not yet supported"),
+    ({"ensemble.members": "members = 10"}, "ensemble.members", "unknown key"),
+    ({"ensemble.n": "n = 4"}, "ensemble.n", "[ensemble.sample]"),
+    (
+        {"ensemble.sweep": 'sweep = { "rheology" = [1, 2] }'},
+        "ensemble.sweep.rheology",
+        "section.key",
+    ),
+    (
+        {"ensemble.sweep": 'sweep = { "output.path" = ["a.nc"] }'},
+        "ensemble.sweep.output.path",
+        "section.key",
+    ),
+    ({"ensemble.sweep": 'sweep = { "run.cfl" = [] }'}, "ensemble.sweep.run.cfl", "non-empty"),
+    (
+        {"ensemble.sample": 'sample = { "run.cfl" = [0.4, 0.2] }'},
+        "ensemble.sample.run.cfl",
+        "increas",
+    ),
+    ({"ensemble.sample": 'sample = { "run.cfl" = [0.2, 0.4] }'}, "ensemble.n", "needs n"),
     ({"solver.cfl": "cfl = 0.4"}, "solver", "unknown section"),
 ]
 
@@ -474,3 +492,19 @@ def test_to_dict_is_plain_data(tmp_path):
     assert json.loads(json.dumps(data)) == data
     assert data["rheology"] == {"model": "Coulomb", "parameters": {"friction_angle": 20.0}}
     assert np.allclose(data["release"]["polygons"][0][2], [30.0, 60.0])
+
+
+def test_ensemble_table(tmp_path):
+    text = scene_text(
+        **{
+            "ensemble.sweep": 'sweep = { "rheology.friction_angle" = [20.0, 25.0] }',
+            "ensemble.sample": 'sample = { "run.cfl" = [0.2, 0.4] }',
+            "ensemble.n": "n = 3",
+            "ensemble.seed": "seed = 7",
+        }
+    )
+    scene = load_scene(write(tmp_path, text))
+    assert scene.ensemble.sweep == (("rheology.friction_angle", (20.0, 25.0)),)
+    assert scene.ensemble.sample == (("run.cfl", (0.2, 0.4)),)
+    assert (scene.ensemble.n, scene.ensemble.seed) == (3, 7)
+    assert load_scene(write(tmp_path, scene_text())).ensemble is None
