@@ -3,9 +3,11 @@
 Runs the demo scene at a coarse resolution (``terrain.coarsen``) over a Latin-hypercube
 sample of the Voellmy friction coefficient, in this process (the reference, no dask)
 and on LocalClusters of 1 and 2 process workers, each into a fresh folder. The Numba
-cache is warmed once in the parent first (its time is printed). The overhead per
-scenario is (wall time on one worker − the in-process wall time) / scenarios; cluster
-start-up is reported apart.
+cache is warmed once in the parent first (its time is printed). On each cluster the
+workers then load the cached kernels (``client.run(warm_cache)``, timed apart: a fixed
+cost per worker and ensemble, not per scenario) before the scenarios are timed. The
+overhead per scenario is (wall time on one worker − the in-process wall time) /
+scenarios; cluster start-up and the workers' warm-up are reported apart.
 
     python benchmarks/hazard_throughput.py [--n 16] [--coarsen 4]
 """
@@ -46,7 +48,7 @@ def main() -> None:
         start = time.perf_counter()
         recs = ensemble().run(None, directory=Path(tmp) / "serial")
         serial = time.perf_counter() - start
-        rows["in-process"] = (serial, 0.0, sum(float(r["wall_time"]) for r in recs))
+        rows["in-process"] = (serial, 0.0, sum(float(r["wall_time"]) for r in recs), 0.0)
         for workers in (1, 2):
             start = time.perf_counter()
             with (
@@ -57,15 +59,25 @@ def main() -> None:
                 client.wait_for_workers(workers)
                 startup = time.perf_counter() - start
                 start = time.perf_counter()
+                client.run(warm_cache)
+                warmup = time.perf_counter() - start
+                start = time.perf_counter()
                 recs = ensemble().run(client, directory=Path(tmp) / f"w{workers}")
                 wall = time.perf_counter() - start
-            rows[f"{workers} worker(s)"] = (wall, startup, sum(float(r["wall_time"]) for r in recs))
+            runs = sum(float(r["wall_time"]) for r in recs)
+            rows[f"{workers} worker(s)"] = (wall, startup, runs, warmup)
             assert all(r["status"] == "complete" for r in recs)
     n = args.n
     print(f"demo scene, coarsen={args.coarsen}, {n} scenarios")
-    print(f"{'':14s} {'wall s':>8s} {'startup s':>10s} {'scen/min':>9s} {'sum of runs s':>14s}")
-    for name, (wall, startup, total) in rows.items():
-        print(f"{name:14s} {wall:8.2f} {startup:10.2f} {60 * n / wall:9.1f} {total:14.2f}")
+    print(
+        f"{'':14s} {'wall s':>8s} {'startup s':>10s} {'warm-up s':>10s} {'scen/min':>9s} "
+        f"{'sum of runs s':>14s}"
+    )
+    for name, (wall, startup, total, warmup) in rows.items():
+        print(
+            f"{name:14s} {wall:8.2f} {startup:10.2f} {warmup:10.2f} {60 * n / wall:9.1f} "
+            f"{total:14.2f}"
+        )
     w1, w2 = rows["1 worker(s)"][0], rows["2 worker(s)"][0]
     print(f"speed-up 2 vs 1 worker: {w1 / w2:.2f}x")
     print(f"dask overhead per scenario (1 worker vs in-process): {(w1 - serial) / n:.3f} s")

@@ -21,6 +21,7 @@ from runout.hazard.maps import (
     quantiles,
     zoning,
 )
+from runout.hazard.path import PathProfile, along_path, read_path
 
 __all__ = [
     "SWISS_DEBRIS_FLOW",
@@ -30,7 +31,9 @@ __all__ = [
     "IntensityClass",
     "IntensityTable",
     "Observation",
+    "PathProfile",
     "Scenario",
+    "along_path",
     "calibrate",
     "class_probability",
     "class_with_probability",
@@ -41,6 +44,7 @@ __all__ = [
     "open_ensemble",
     "quantiles",
     "read_manifest",
+    "read_path",
     "warm_cache",
     "zoning",
 ]

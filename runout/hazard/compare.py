@@ -93,6 +93,10 @@ def compare(
     section: tuple[tuple[float, float], tuple[float, float]] | None = None,
     points: Sequence[tuple[float, float]] = (),
     labels: Sequence[str] | None = None,
+    path: Any = None,
+    path_width: float = 600.0,
+    path_field: str = "flow__pressure_max",
+    path_threshold: float = 1e3,
 ) -> ComparisonResult:
     """Run ``scene`` under each rheology, write maps, a section plot and a table.
 
@@ -116,6 +120,10 @@ def compare(
         Points whose arrival time (s; ``inf`` when never reached) goes into the table.
     labels : sequence of str, optional
         Names of the runs (default ``1-Voellmy``, ``2-Bingham``, ...).
+    path : (n, 2) points or a JSON file of lines, optional
+        A thalweg: the table gains ``path_runout``, the runout along it
+        (:func:`runout.hazard.along_path` of ``path_field`` above ``path_threshold``
+        in cross-sections ``path_width`` wide, AIMEC's measure).
 
     Returns
     -------
@@ -177,8 +185,17 @@ def compare(
         ds = results.get(row["label"])
         for i, (px, py) in enumerate(points):
             row[f"arrival_{i}"] = _arrival(ds, px, py) if ds is not None else math.nan
+        if path is not None:
+            from runout.hazard.path import along_path
+
+            row["path_runout"] = (
+                along_path(ds, path, path_field, path_threshold, path_width).runout
+                if ds is not None
+                else math.nan
+            )
     csv_path = folder / "comparison.csv"
     columns = list(COLUMNS) + [f"arrival_{i}" for i in range(len(points))]
+    columns += ["path_runout"] if path is not None else []
     with csv_path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
         w.writeheader()
@@ -274,7 +291,14 @@ def _cmd_compare(args) -> int:
         points.append((x, y))
     try:
         result = compare(
-            args.scene, args.rheology, args.output, overrides=args.set or [], points=points
+            args.scene,
+            args.rheology,
+            args.output,
+            overrides=args.set or [],
+            points=points,
+            path=args.path,
+            path_width=args.path_width,
+            path_threshold=args.path_threshold,
         )
     except (SceneError, ValueError, KeyError, FileNotFoundError) as exc:
         print(f"runout: error: {exc}", file=sys.stderr)
@@ -283,9 +307,10 @@ def _cmd_compare(args) -> int:
         if row["status"] == "failed":
             print(f"  {row['label']:20s} failed: {row['error']}")
         else:
+            along = f"  along the path {row['path_runout']:8.1f} m" if "path_runout" in row else ""
             print(
                 f"  {row['label']:20s} runout {row['runout_length']:8.1f} m  "
-                f"angle {row['travel_angle']:5.1f}°  wall {row['wall_time']:6.2f} s"
+                f"angle {row['travel_angle']:5.1f}°  wall {row['wall_time']:6.2f} s{along}"
             )
     print(result.csv)
     for f in result.figures:
@@ -312,6 +337,20 @@ def add_compare_command(sub) -> None:
         help="a rheology (repeat)",
     )
     p.add_argument("--point", action="append", metavar="x,y", help="arrival time at a point")
+    p.add_argument(
+        "--path",
+        metavar="FILE",
+        help="a thalweg (JSON of lines): the table gains the runout along it (AIMEC)",
+    )
+    p.add_argument(
+        "--path-width", type=float, default=600.0, help="cross-section width (m, default 600)"
+    )
+    p.add_argument(
+        "--path-threshold",
+        type=float,
+        default=1e3,
+        help="peak pressure (Pa) the runout along the path counts (default 1000)",
+    )
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override for every run")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
     p.set_defaults(func=_cmd_compare)

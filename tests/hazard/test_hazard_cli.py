@@ -58,7 +58,9 @@ def test_compare_rheologies(tmp_path, warm, capsys):
     argv = ["compare", SCENE, "--rheology", "Coulomb friction_angle=20",
             "--rheology", "Voellmy friction_coefficient=0.36 turbulence_coefficient=500",
             "--rheology", "Voellmy friction_coefficient=-1 turbulence_coefficient=500",
-            "--point", "250,50", *SETS, "-o", str(tmp_path)]  # fmt: skip
+            "--point", "250,50", "--path", str(tmp_path / "path.json"), "--path-width", "100",
+            *SETS, "-o", str(tmp_path)]  # fmt: skip
+    (tmp_path / "path.json").write_text('{"lines": [[[0, 50], [600, 50]]]}')
     assert main(argv) == 0
     with (tmp_path / "comparison.csv").open() as fh:
         rows = list(csv.DictReader(fh))
@@ -67,5 +69,7 @@ def test_compare_rheologies(tmp_path, warm, capsys):
     assert float(rows[0]["runout_length"]) > 100.0
     assert float(rows[1]["wall_time"]) > 0.0
     assert "arrival_0" in rows[0]
+    # the runout along the path: past the release (x <= 30 m), nothing for the failed run
+    assert float(rows[0]["path_runout"]) > 30.0 and rows[2]["path_runout"] == "nan"
     for name in ("deposit.png", "speed.png", "section.png", "1-Coulomb.nc", "2-Voellmy.nc"):
         assert (tmp_path / name).is_file(), name
