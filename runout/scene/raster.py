@@ -8,6 +8,7 @@ the file). Images and GeoTIFFs are north row first: the flips happen here and in
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import math
 from dataclasses import dataclass
@@ -196,6 +197,25 @@ def read_raster(path: str | Path) -> Raster:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file")
+    stat = path.stat()
+    key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+    cached = _READ.pop(key, None)
+    if cached is None:
+        cached = _read_file(path)
+    _READ[key] = cached  # the most recent last
+    while len(_READ) > _READ_KEEP:
+        _READ.pop(next(iter(_READ)))
+    return dataclasses.replace(cached, values=cached.values.copy())
+
+
+_READ_KEEP = 4
+_READ: dict[tuple[str, int, int], Raster] = {}
+"""The rasters read last (by resolved path, modification time and size; at most
+``_READ_KEEP``): a process that runs many scenarios on one DEM (an ensemble's worker)
+parses the file once; every caller gets its own copy of the values."""
+
+
+def _read_file(path: Path) -> Raster:
     try:
         if path.suffix.lower() in GEOTIFF_SUFFIXES:
             raster = _read_geotiff(path)
