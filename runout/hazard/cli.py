@@ -1,4 +1,5 @@
-"""The ``runout ensemble``, ``runout hazard`` and ``runout compare`` subcommands."""
+"""The ``runout ensemble``, ``runout hazard``, ``runout compare`` and ``runout calibrate``
+subcommands."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ import json
 import sys
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 __all__ = ["add_commands"]
 
@@ -232,9 +235,128 @@ def add_commands(sub) -> None:
     haz.add_argument("-o", "--output", metavar="OUT", help="folder (default: DIR/hazard)")
     haz.set_defaults(func=_cmd_hazard)
 
+    cal = sub.add_parser(
+        "calibrate",
+        help="fit scene parameters to an observed event",
+        description="Back-analysis: fit parameters (--parameter KEY=low:high) of a scene "
+        "to an observed outline (JSON polygons), affected-area mask (raster on the "
+        "scene's grid) or runout point, by differential evolution or a Latin hypercube, "
+        "on a local dask cluster (default), a scheduler, or in this process "
+        "(--workers 0). Writes calibration.csv (every evaluation) and calibration.png.",
+    )
+    cal.add_argument("scene", metavar="SCENE", help="scene file (.toml) or example name")
+    cal.add_argument(
+        "--parameter",
+        action="append",
+        type=_key_range,
+        metavar="KEY=low:high",
+        help="a parameter and its range (repeat)",
+    )
+    cal.add_argument("--outline", metavar="FILE", help="observed outline: JSON of polygons")
+    cal.add_argument("--mask", metavar="RASTER", help="observed area: a raster, non-zero inside")
+    cal.add_argument("--runout-point", metavar="x,y", help="the farthest point reached")
+    cal.add_argument(
+        "--field", default="flow__thickness_max", help="simulated area: this field ..."
+    )
+    cal.add_argument("--threshold", type=float, default=0.1, help="... above this (default 0.1)")
+    cal.add_argument(
+        "--objective",
+        default="csi",
+        choices=("csi", "f1", "tversky", "runout_distance", "thickness_rmse"),
+        help="minimised (csi, f1, tversky as 1 - the score; default csi)",
+    )
+    cal.add_argument(
+        "--method", default="differential_evolution", choices=("differential_evolution", "lhs")
+    )
+    cal.add_argument("--budget", type=int, default=40, help="evaluations, roughly (default 40)")
+    cal.add_argument("--seed", type=int, default=0)
+    cal.add_argument("--scheduler", metavar="ADDR", help="dask scheduler address")
+    cal.add_argument(
+        "--workers", type=int, help="local workers (default: CPU count, at most 4; 0: here)"
+    )
+    cal.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override for every evaluation"
+    )
+    cal.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
+    cal.set_defaults(func=_cmd_calibrate)
+
     from runout.hazard.compare import add_compare_command
 
     add_compare_command(sub)
+
+
+# -- runout calibrate ----------------------------------------------------------------------
+def _observation(args: argparse.Namespace):
+    """The observed event of ``runout calibrate`` from its options."""
+    from runout.hazard.calibrate import Observation
+
+    kinds = [k for k in ("outline", "mask", "runout_point") if getattr(args, k)]
+    if not kinds:
+        raise ValueError("give the observed event: --outline, --mask or --runout-point")
+    polygons = mask = point = None
+    if args.outline:
+        doc = json.loads(Path(args.outline).read_text())
+        polygons = doc["polygons"] if isinstance(doc, dict) else doc
+    if args.mask:
+        from runout.scene.raster import read_raster
+
+        mask = np.nan_to_num(read_raster(args.mask).values) != 0.0
+    if args.runout_point:
+        point = tuple(float(v) for v in args.runout_point.split(","))
+        if len(point) != 2:
+            raise ValueError(f"--runout-point {args.runout_point!r}: expected x,y")
+    return Observation(
+        mask=mask, polygons=polygons, runout_point=point, field=args.field,
+        threshold=args.threshold,
+    )  # fmt: skip
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from runout.hazard.calibrate import calibrate
+    from runout.scene import SceneError
+
+    try:
+        observed = _observation(args)
+        parameters = dict(args.parameter or [])
+        if not parameters:
+            raise ValueError("give at least one --parameter KEY=low:high")
+        if args.scheduler:
+            client: Any = args.scheduler
+        elif args.workers == 0:
+            client = None
+        else:
+            client = "local"
+        result = calibrate(
+            args.scene,
+            observed,
+            parameters,
+            objective=args.objective,
+            method=args.method,
+            budget=args.budget,
+            client=client,
+            workers=args.workers or None,
+            directory=args.output,
+            overrides=list(args.set or []),
+            seed=args.seed,
+        )
+    except (SceneError, ValueError, KeyError, FileNotFoundError) as exc:
+        _error(str(exc))
+        return 2
+    out = Path(args.output)
+    best = "  ".join(f"{k} = {v:.6g}" for k, v in result.best.items())
+    print(f"best       {best}  ({args.objective} objective {result.objective:.4g})")
+    print(f"evaluated  {len(result.evaluations)} scenarios in {out}")
+    table = out / "calibration.csv"
+    keys = list(result.best)
+    columns = [*keys, "objective", "status", "scenario"]
+    with table.open("w", encoding="utf-8") as fh:
+        fh.write(",".join(columns) + "\n")
+        for e in result.evaluations:
+            fh.write(",".join(str(e.get(c, "")) for c in columns) + "\n")
+    result.plot(out / "calibration.png")
+    print(table)
+    print(out / "calibration.png")
+    return 0
 
 
 def _json(value: Any) -> str:

@@ -71,3 +71,35 @@ def test_latin_hypercube_search(observed, tmp_path):
     )
     assert len(result.evaluations) == 10
     assert abs(result.best["rheology.friction_coefficient"] - TRUE) / TRUE < 0.10
+
+
+def test_calibrate_from_the_cli(observed, tmp_path, capsys):
+    """runout calibrate with an observed area as a raster: the table, the figure, and the
+    friction coefficient within 10 % (a Latin hypercube of 10 points, in this process)."""
+    import json
+
+    from runout.cli import main
+    from runout.scene.raster import Raster, write_esri_ascii
+
+    mask, _ = observed
+    with open_result(next(iter(sorted(tmp_path.parent.glob("observed*/event.nc"))))) as ds:
+        x0, y0 = float(ds.x[0]), float(ds.y[0])
+        spacing = float(ds.x[1] - ds.x[0])
+    write_esri_ascii(tmp_path / "area.asc", Raster(mask.astype(float), spacing, (x0, y0)))
+    toml = tmp_path / "scene.toml"
+    lines = []
+    for section, table in SCENE.items():
+        lines.append(f"[{section}]")
+        lines += [f"{k} = {json.dumps(v)}" for k, v in table.items()]
+    toml.write_text("\n".join(lines) + "\n")
+    argv = ["calibrate", str(toml), "--parameter", "rheology.friction_coefficient=0.2:0.6",
+            "--mask", str(tmp_path / "area.asc"), "--method", "lhs", "--budget", "10",
+            "--workers", "0", "-o", str(tmp_path / "cal")]  # fmt: skip
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "best" in out and "rheology.friction_coefficient" in out
+    rows = (tmp_path / "cal" / "calibration.csv").read_text().splitlines()
+    assert rows[0].startswith("rheology.friction_coefficient,objective") and len(rows) == 11
+    best = min((r.split(",") for r in rows[1:]), key=lambda r: float(r[1]))
+    assert abs(float(best[0]) - TRUE) / TRUE < 0.10
+    assert (tmp_path / "cal" / "calibration.png").is_file()
