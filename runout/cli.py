@@ -17,7 +17,9 @@
 ``runout hazard DIR``
     hazard maps (exceedance, quantiles, intensity classes) of an ensemble;
 ``runout compare SCENE.toml``
-    the same scene under several rheologies, side by side.
+    the same scene under several rheologies, side by side;
+``runout bench``
+    speed against accuracy and stability of the solvers on exact solutions.
 
 Exit status: 0 on success, 2 for a scene or file that cannot be used, 3 when the
 solver goes unstable, 130 when interrupted (Ctrl-C), 143 when terminated (SIGTERM); an
@@ -499,6 +501,9 @@ def build_parser() -> argparse.ArgumentParser:
     from runout.hazard.cli import add_commands
 
     add_commands(sub)  # ensemble, hazard, compare
+    from runout.bench.cli import add_command as add_bench
+
+    add_bench(sub)  # bench
     return parser
 
 
