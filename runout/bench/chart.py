@@ -6,6 +6,7 @@ backend is left alone.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -226,7 +227,6 @@ def work_precision_chart(ds, case: str, path: str | Path) -> tuple[list[Path], l
                     label="Pareto front")  # fmt: skip
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel(xlabel)
         ax.set_ylabel(error_name.replace("_", " "))
         ax.grid(True, which="both", alpha=0.3)
@@ -234,6 +234,9 @@ def work_precision_chart(ds, case: str, path: str | Path) -> tuple[list[Path], l
         ax.autoscale_view()
         ax.set_xlim(*ax.get_xlim())
         ax.set_ylim(*ax.get_ylim())
+        lo, hi = ax.get_xlim()
+        if hi / lo > 20.0:  # several decades: the minor tick labels would collide
+            ax.xaxis.set_minor_formatter(NullFormatter())
         if labelled:
             boxes += place_labels(ax, [p for p, _ in labelled], [t for _, t in labelled])
     fig.suptitle(f"{case}: error against cost (labels: cells, or dt / critical dt)")
@@ -295,19 +298,31 @@ def dem_dt_chart(ds, path: str | Path) -> list[Path]:
     if frame.empty:
         return []
     fig, axes = _figure(2)
+    names = sorted(set(frame["case"]))  # the same style for a case in both panels
+    styles = dict(zip(names, itertools.cycle(("o-", "s--", "^-.", "D:", "v-", "P--")),
+                      strict=False))  # fmt: skip
+    colours = {c: f"C{i % 10}" for i, c in enumerate(names)}
     for ax, name in zip(axes, ("restitution_error", "contact_time_error"), strict=True):
+        shown: set[str] = set()
         for case, group in frame.groupby("case"):
             group = group.sort_values("dt_over_critical")
             ok = group[group["status"] == "stable"]
             if ok[name].notna().any():
-                ax.loglog(ok["dt_over_critical"], ok[name].clip(lower=1e-16), "o-", ms=4,
-                          label=case)  # fmt: skip
+                ax.loglog(ok["dt_over_critical"], ok[name].clip(lower=1e-16), styles[case],
+                          ms=4, label=case, mfc="none", color=colours[case])  # fmt: skip
             for status, (marker, colour) in _STATUS_MARKERS.items():
                 bad = group[group["status"] == status]
-                if len(bad):
+                if not len(bad):
+                    continue
+                label = None if status in shown else status
+                shown.add(status)
+                if status == "silently-wrong" and bad[name].notna().any():
+                    ax.loglog(bad["dt_over_critical"], bad[name], marker, color=colour,
+                              ls="none", label=label)  # fmt: skip
+                else:  # no error to show: along the top edge
                     ax.plot(bad["dt_over_critical"], [1.0] * len(bad), marker, color=colour,
                             transform=ax.get_xaxis_transform(), clip_on=False,
-                            label=f"{case}: {status}")  # fmt: skip
+                            label=label)  # fmt: skip
         ax.axvline(1.0, color="0.4", ls=":", lw=1, label="critical dt")
         ax.set_xscale("log")
         ax.set_yscale("log")
