@@ -21,3 +21,15 @@ def test_bench_runs_one_case(tmp_path, capsys):
 def test_unknown_case_is_refused(tmp_path, capsys):
     assert main(["bench", "--cases", "nope", "-o", str(tmp_path)]) == 2
     assert "unknown case" in capsys.readouterr().err
+
+
+def test_bench_writes_charts_and_stability_maps(tmp_path):
+    code = main(["bench", "--quick", "--cases", "lake-at-rest", "impact-linear-wall",
+                 "-o", str(tmp_path), "--repeat", "1"])  # fmt: skip
+    assert code == 0
+    names = {p.name for p in tmp_path.iterdir()}
+    for stem in ("work_precision_lake-at-rest", "work_precision_impact-linear-wall", "dem_dt",
+                 "stability_depthavg", "stability_dem"):  # fmt: skip
+        assert {f"{stem}.png", f"{stem}.svg"} <= names
+    for stem in ("bench", "stability_depthavg", "stability_dem"):
+        assert {f"{stem}.csv", f"{stem}.nc"} <= names

@@ -101,3 +101,12 @@ def test_a_blow_up_the_solver_misses_is_classified_silently_wrong():
         row = run_trial(ritter_trial(50, order, fixed_dt=4.0 * dx / (2.0 * math.sqrt(9.81))), 1)
         assert row["status"] == "silently-wrong"
         assert "energy grew" in row["note"]
+
+
+def test_an_impact_two_steps_long_is_silently_wrong():
+    """At 0.9 × the critical step (stable by the oscillator's limit) the contact lasts two
+    steps and the sphere rebounds faster than it came (measured e = 1.77, exact 0.53)."""
+    row = run_trial(linear_impact_trial(0.9), repeat=1)
+    assert row["status"] == "silently-wrong"
+    assert "energy created" in row["note"]
+    assert row["steps"] <= 6
