@@ -338,7 +338,7 @@ def voellmy_layer_trial(n: int, order: int) -> Trial:
         xi = grid.x_of_node / c
         core = grid.status_at_node == grid.BC_NODE_IS_CORE
         grid.at_node["flow__thickness"][core & (xi > 200.0) & (xi < 1800.0)] = LAYER_DEPTH
-        flow = _flow(grid, model, order, cfl=0.9 if order == 1 else 0.45, wet_threshold=1e-4)
+        flow = _flow(grid, model, order, wet_threshold=1e-4)
         return {"grid": grid, "flow": flow, "v0": flow.total_volume()}
 
     def execute(state: dict) -> None:
