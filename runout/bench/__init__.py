@@ -1,11 +1,15 @@
-"""Speed–accuracy runs and charts.
+"""Speed–accuracy runs and charts, stability maps: ``runout bench``.
 
-Small helpers shared by the scripts in ``benchmarks/``: time a run the fair way
-(compile first, best of several), measure errors against the exact solutions of
-:mod:`runout.depthavg.analytic`, and chart error against wall time.
+:func:`run_bench` runs the verification cases of the depth-averaged solver and the DEM
+over ladders of resolutions and time steps and writes one tidy table (CSV and netCDF),
+the work–precision and convergence charts and the stability maps
+(:mod:`runout.bench.stability`). Small helpers shared by the scripts in ``benchmarks/``:
+time a run the fair way (compile first, best of several) and chart error against wall
+time.
 """
 
 from runout.bench.chart import speed_accuracy_chart
+from runout.bench.run import run_bench
 from runout.bench.timing import Timing, best_of
 
-__all__ = ["Timing", "best_of", "speed_accuracy_chart"]
+__all__ = ["Timing", "best_of", "run_bench", "speed_accuracy_chart"]

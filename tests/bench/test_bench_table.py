@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from runout.bench import run_bench
 from runout.bench.cases import linear_impact_trial, radial_dam_break_trial, ritter_trial
-from runout.bench.run import COLUMNS, STATUSES, run_bench, run_trial
+from runout.bench.run import COLUMNS, STATUSES, run_trial
 
 
 @pytest.fixture(scope="module")
