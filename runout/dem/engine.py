@@ -48,6 +48,12 @@ are known: ``½ F_n·v_{n−½} dt`` before the velocity update of step n, and
 ``½ F_n·v_{n+½} dt`` after it (carried in ``ebuf`` to the next step, where
 ``v_{n+½}`` is the ``v_{n'−½}`` of step ``n' = n + 1``), so that no force of the previous
 step is stored per particle.
+
+The contact dissipation of the interval, ``−W_c − ΔE_el``, is booked when a dissipative
+contact is active at either end of it: in the step where the last such contact opened, the
+carried half ``½ F_{n−1}·v_{n−½} dt`` of its dashpot force and the release of its elastic
+energy are still to be booked (leaving them out cost a first-order, ``2 ζ ω dt`` relative,
+loss per impact).
 """
 
 from __future__ import annotations
@@ -77,6 +83,9 @@ E_TIME, E_POS, E_OVER, E_DEST = 10, 11, 12, 13
 # second halves of the trapezoidal works (contact, mass damping, local damping, fluid) of
 # the last step, carried to the next one
 E_AC, E_AM, E_AL, E_AF = 14, 15, 16, 17
+# the dashpot and friction estimates of the last step (they split the dissipation of the
+# next step when that one has no dissipative contact left: a contact that just opened)
+E_SD, E_SF = 18, 19
 E_FIELDS = 20
 CHUNK = 256  # particles per parallel task (amortises the call of the row kernel)
 NBUF = 6  # force buffer columns: force, torque
@@ -1308,11 +1317,23 @@ def advance(
         est_fric = abs(d_fric + tot[R_DF])
         ebuf[E_DEST] += d_dash + tot[R_DD] + d_fric + tot[R_DF]
         est = est_dash + est_fric
-        if est > 0.0:
-            ebuf[E_DDASH] += d_contact * est_dash / est
-            ebuf[E_DFRIC] += d_contact * est_fric / est
-        # (no dissipative contact in this step: what is left is integration error, e.g. at
-        # the start and end of elastic contacts, and stays in the energy-balance residual)
+        # the interval [t_{n−1}, t_n] belongs to the contacts of both its ends: when the
+        # last dissipative contact opened at t_n (no estimate now), the second half of its
+        # work at t_{n−1} and the release of its elastic energy are still its dissipation
+        sp_dash = est_dash
+        sp_fric = est_fric
+        if est == 0.0:
+            sp_dash = ebuf[E_SD]
+            sp_fric = ebuf[E_SF]
+        sp = sp_dash + sp_fric
+        if sp > 0.0:
+            ebuf[E_DDASH] += d_contact * sp_dash / sp
+            ebuf[E_DFRIC] += d_contact * sp_fric / sp
+        # (no dissipative contact at either end of the step: what is left is integration
+        # error, e.g. at the start and end of elastic contacts, and stays in the
+        # energy-balance residual)
+        ebuf[E_SD] = est_dash
+        ebuf[E_SF] = est_fric
         ebuf[E_EN] = e_n + en_w
         ebuf[E_ET] = e_t + et_w
         ebuf[E_DMASS] += -w_m

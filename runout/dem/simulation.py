@@ -1008,7 +1008,12 @@ class Simulation:
         ``½ m v_{n−½}·v_{n+½}`` is the leapfrog's exact work–energy identity) minus the change
         of the elastic energy, and split between dashpots and friction in proportion to the
         per-contact estimates; ``dissipated_contacts_direct`` is the sum of those per-contact
-        estimates (from half-step velocities), an independent O(dt) check.
+        estimates (from half-step velocities), an independent O(dt) check. A step is booked
+        when a dissipative contact is active at either of its ends (the step in which a
+        contact opens still holds the second half of its last work and the release of its
+        elastic energy), so the balance of damped or frictional contacts closes to
+        round-off at any time step; only elastic contacts (no dashpot, sticking) leave their
+        integration error in :meth:`energy_balance`.
         """
         if self.n_steps == 0:
             self._prepare()
