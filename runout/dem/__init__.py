@@ -33,7 +33,7 @@ from runout.dem.materials import (
     tsuji_restitution,
 )
 from runout.dem.output import write_vtk, write_vtk_series
-from runout.dem.simulation import Simulation
+from runout.dem.simulation import RemovedParticles, Simulation
 from runout.dem.walls import BedProfile, Box, Cylinder, Heightfield, Plane
 
 __all__ = [
@@ -47,6 +47,7 @@ __all__ = [
     "InstabilityError",
     "LinearSpringDashpot",
     "Plane",
+    "RemovedParticles",
     "Simulation",
     "damping_ratio_from_restitution",
     "pour_and_settle",

@@ -4,10 +4,12 @@ One call of :func:`advance` runs ``nsteps`` steps without returning to Python. A
 
 1. rebuild the Verlet list if flagged (largest displacement since the last build above half
    the skin), carrying the contact histories over (:mod:`runout.dem.neighbours`). With
-   spatial sorting on, the particles are first renumbered in the order of their cells (all
-   per-particle state, the wall-contact histories and the user ids in ``order`` permuted
-   alike; the pair histories follow through the renumbering), so that neighbours in space
-   are neighbours in memory;
+   spatial sorting on, the particles are first renumbered in the order of their cells, so
+   that neighbours in space are neighbours in memory: :func:`advance` returns the cell
+   order, the caller permutes all per-particle arrays in one place
+   (:meth:`runout.dem.state.ParticleState.permute`: the state, the wall-contact histories
+   and the ids in ``order`` alike) and calls again; the pair histories follow through the
+   renumbering when the list is built;
 2. :func:`pair_forces` — every listed pair once (parallel over chunks of rows ``i`` of the
    half list); a pair's force and torques are added to ``i`` and ``j`` in the buffer of the
    thread that computes it (``pbuf[thread]``, per-thread buffers: no two threads write the
@@ -103,6 +105,7 @@ NRU = 19
 
 # status codes
 OK, NONFINITE, OVERLAP, ENERGY = 0, 1, 2, 3
+RENUMBER = 4  # not an error: the caller renumbers the particles and calls again
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -846,26 +849,6 @@ def particle_update(
 
 
 @njit(cache=True, error_model="numpy")
-def _permute_rows(a, perm, block):
-    """``a[q*block:(q+1)*block] = a_old[perm[q]*block:…]`` in place (2-D arrays)."""
-    old = a.copy()
-    for q in range(perm.shape[0]):
-        src = perm[q] * block
-        dst = q * block
-        for b in range(block):
-            for c in range(a.shape[1]):
-                a[dst + b, c] = old[src + b, c]
-
-
-@njit(cache=True, error_model="numpy")
-def _permute(a, perm):
-    """``a[q] = a_old[perm[q]]`` in place (1-D arrays)."""
-    old = a.copy()
-    for q in range(perm.shape[0]):
-        a[q] = old[perm[q]]
-
-
-@njit(cache=True, error_model="numpy")
 def _inverse_masses(mass, inertia, rad, fixed, im, ia):
     """``1/m`` and ``1/(I + m R²)`` of every particle, 0 for fixed ones."""
     for i in range(mass.shape[0]):
@@ -898,69 +881,37 @@ def _image_energy(mass, vol, fixed, image, fpar, ipar):
 
 @njit(cache=True, error_model="numpy")
 def _rebuild(
-    x,
-    v,
-    w,
-    rad,
-    mass,
-    inertia,
-    vol,
-    density,
-    fixed,
-    mat,
-    image,
-    xb,
-    ufl,
-    order,
-    ptr,
-    nbr,
-    ht,
-    hr,
-    wht,
-    whr,
-    whn,
-    lo,
-    length,
-    periodic,
-    skin,
-    sort,
-    par,
+    x, rad, fixed, image, xb, ptr, nbr, ht, hr, renum, lo, length, periodic, skin, sort, par
 ):
-    """New Verlet list (with the histories carried over), after renumbering if ``sort``.
+    """New Verlet list with the pair histories carried over, or a renumbering to apply first.
 
-    Returns ``(ptr, nbr, psh, ht, hr, pst, renumbered)``.
+    With ``sort``, when the particles are not in the order of their cells, nothing is built
+    and the cell order ``perm`` is returned (new row ``q`` is old row ``perm[q]``): the
+    caller renumbers every per-particle array
+    (:meth:`runout.dem.state.ParticleState.permute`) and calls again with ``renum``, the new
+    number of every old particle (empty: no renumbering since the old list), through which
+    the pair histories are carried.
+
+    Returns ``(ptr, nbr, psh, ht, hr, pst, perm)``; ``perm`` is empty when the list was built.
     """
     n = x.shape[0]
     wrap_positions(x, image, lo, length, periodic)
     nc, cell_of, cell_start, cell_particles = build_grid(x, rad, skin, lo, length, periodic)
-    new_of_old = np.empty(n, dtype=np.int64)
-    moved = False
     if sort:
         for q in range(n):
             if cell_particles[q] != q:
-                moved = True
-                break
-    if moved:
-        perm = cell_particles
-        for q in range(n):
-            new_of_old[perm[q]] = q
-        for a2 in (x, v, w, ufl):
-            _permute_rows(a2, perm, 1)
-        _permute_rows(image, perm, 1)
-        for a1 in (rad, mass, inertia, vol, density):
-            _permute(a1, perm)
-        _permute(fixed, perm)
-        _permute(mat, perm)
-        _permute(order, perm)
-        if n > 0 and wht.shape[0] > 0:
-            nsl = wht.shape[0] // n
-            for h in (wht, whr, whn):
-                _permute_rows(h, perm, nsl)
-        cell_of = cell_of[perm]
-        cell_particles = np.arange(n)
-    else:
-        for q in range(n):
-            new_of_old[q] = q
+                return (
+                    ptr,
+                    nbr,
+                    np.zeros(0, dtype=np.int8),
+                    ht,
+                    hr,
+                    np.zeros((0, 2)),
+                    cell_particles,
+                )
+    new_of_old = renum
+    if renum.shape[0] == 0:
+        new_of_old = np.arange(n)
     nptr, nnbr, npsh = scan_pairs(
         x,
         rad,
@@ -983,7 +934,7 @@ def _rebuild(
         xb[i, 0] = x[i, 0]
         xb[i, 1] = x[i, 1]
         xb[i, 2] = x[i, 2]
-    return nptr, nnbr, npsh, nht, nhr, np.zeros((np_, 2)), moved
+    return nptr, nnbr, npsh, nht, nhr, np.zeros((np_, 2)), np.zeros(0, dtype=np.int64)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1032,6 +983,7 @@ def advance(
     wfn,
     bad,
     status,
+    renum,
 ):
     """Run ``nsteps`` steps (see the module docstring).
 
@@ -1039,17 +991,24 @@ def advance(
     6 rebuild count (out), 7 step count (out), 8 use the parallel kernels,
     9 ``ebuf`` holds the second halves of the last step's works, 10 number of threads
     (per-thread force buffers), 11 renumber the particles in cell order at rebuilds,
-    12 renumbering count (out).
+    12 renumbering count (kept by the caller), 13 steps of the caller's chunk already
+    taken before this call (the time stamp of the energies is ``fpar[19] + (ipar[13] +
+    it) dt``).
     ``fpar``: 0 dt, 1–3 gravity, 4 mass damping
     α, 5 local damping, 6 skin, 7–9 box origin, 10–12 box lengths, 13 fluid density,
     14 fluid viscosity, 15 overlap limit (fraction of the radius), 16 energy growth limit,
     17 reference energy, 18 reference gravitational energy, 19 start time, 20 kinetic
     energy of the particles moving with the fluid.
-    ``order[i]``: the user id of particle ``i`` (permuted with the particles).
+    ``order[i]``: the particle id of row ``i``. ``renum``: the new row of every old row
+    when the caller renumbered the particles since the last list was built (empty: none).
 
     On a blow-up ``status`` gets ``(code, step, particle, other particle)`` and the run
-    stops after that step. Returns the (possibly rebuilt) neighbour-list arrays
-    ``(ptr, nbr, psh, ht, hr, pst)``.
+    stops after that step. When spatial sorting finds the particles out of cell order at a
+    rebuild, the call returns before that step with ``status[0] = RENUMBER`` and the cell
+    order ``perm``: the caller permutes every per-particle array
+    (:class:`runout.dem.state.ParticleState`) and calls again for the remaining steps with
+    ``renum``. Returns the (possibly rebuilt) neighbour-list arrays and the requested
+    renumbering, ``(ptr, nbr, psh, ht, hr, pst, perm)`` (``perm`` empty when none).
     """
     n = x.shape[0]
     nw = wtype.shape[0]
@@ -1062,6 +1021,7 @@ def advance(
     skin = fpar[6]
     olim = fpar[15]
     status[0] = OK
+    noperm = np.zeros(0, dtype=np.int64)
     par = ipar[8] != 0
     sort = ipar[11] != 0
     # per-thread force buffers (force, torque, contact count, Σ|F_n|), cleared by the gather
@@ -1094,28 +1054,17 @@ def advance(
     rolling = flags[0]
     for it in range(nsteps):
         if ipar[5] != 0:
-            ptr, nbr, psh, ht, hr, pst, moved = _rebuild(
+            nptr, nnbr, npsh, nht, nhr, npst, perm = _rebuild(
                 x,
-                v,
-                w,
                 rad,
-                mass,
-                inertia,
-                vol,
-                density,
                 fixed,
-                mat,
                 image,
                 xb,
-                ufl,
-                order,
                 ptr,
                 nbr,
                 ht,
                 hr,
-                wht,
-                whr,
-                whn,
+                renum,
                 lo,
                 length,
                 periodic,
@@ -1123,9 +1072,15 @@ def advance(
                 sort,
                 par,
             )
-            if moved:
-                _inverse_masses(mass, inertia, rad, fixed, im, ia)
-                ipar[12] += 1
+            if perm.shape[0] > 0:
+                # renumbering needed: the caller permutes the particles and calls again
+                status[0] = RENUMBER
+                status[1] = ipar[7]
+                status[2] = -1
+                status[3] = -1
+                return ptr, nbr, psh, ht, hr, pst, perm
+            ptr, nbr, psh, ht, hr, pst = nptr, nnbr, npsh, nht, nhr, npst
+            renum = noperm  # used up: later lists start from this one
             pg_img = _image_energy(mass, vol, fixed, image, fpar, ipar)
             ipar[5] = 0
             ipar[6] += 1
@@ -1339,7 +1294,7 @@ def advance(
         ebuf[E_DMASS] += -w_m
         ebuf[E_DLOCAL] += -w_l
         ebuf[E_WFLUID] += w_f
-        ebuf[E_TIME] = fpar[19] + it * dt  # time of this force evaluation
+        ebuf[E_TIME] = fpar[19] + (ipar[13] + it) * dt  # time of this force evaluation
         ebuf[E_POS] = tot[R_KPOS] + el_new
         # blow-up checks
         if tot[R_BAD] > 0 or nover > 0:
@@ -1372,7 +1327,7 @@ def advance(
             status[1] = ipar[7]
             status[2] = who
             status[3] = other
-            return ptr, nbr, psh, ht, hr, pst
+            return ptr, nbr, psh, ht, hr, pst, noperm
         # energy available: initial kinetic + elastic, gravity released up to x_{n+1}
         pg_next = tot[R_PGNEXT] + pg_img
         avail = fpar[17] + max(0.0, fpar[18] - pg_next) + abs(ebuf[E_WFLUID]) + fpar[20]
@@ -1388,8 +1343,8 @@ def advance(
             status[1] = ipar[7]
             status[2] = who
             status[3] = -1
-            return ptr, nbr, psh, ht, hr, pst
+            return ptr, nbr, psh, ht, hr, pst, noperm
         if tot[R_FAR] > 0:
             ipar[5] = 1
         ipar[9] = 1
-    return ptr, nbr, psh, ht, hr, pst
+    return ptr, nbr, psh, ht, hr, pst, noperm

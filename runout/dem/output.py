@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["records_to_dataset", "write_vtk", "write_vtk_series"]
+__all__ = ["LAYOUTS", "records_to_dataset", "write_vtk", "write_vtk_series"]
 
 _ATTRS = {
     "position": {"units": "m", "long_name": "particle centre position"},
@@ -25,41 +25,100 @@ _ATTRS = {
 }
 
 
-def records_to_dataset(sim):
+_PARTICLE_KEYS = (
+    # (variable, record key, per-row shape: "axis", "spin" or scalar)
+    ("position", "positions", "axis"),
+    ("unwrapped_position", "unwrapped", "axis"),
+    ("velocity", "velocities", "axis"),
+    ("radius", "radii", ""),
+    ("coordination_number", "coordination", ""),
+    ("mean_normal_force", "mean_normal_force", ""),
+    ("spin", "spins", "spin"),
+)
+LAYOUTS = ("auto", "wide", "long")
+
+
+def records_to_dataset(sim, layout: str = "auto"):
     """Build the Dataset of a :class:`~runout.dem.Simulation`'s snapshots.
 
-    Particles added during the run are NaN before they exist. Dimensions: ``particle``,
-    ``time``, ``axis`` (x, z in 2-D; x, y, z in 3-D), ``spin_axis`` (3-D), ``wall``,
-    ``wall_axis``; energy parts are variables ``energy_<part>`` over ``time``.
+    Parameters
+    ----------
+    sim : Simulation
+    layout : {"auto", "wide", "long"}
+        ``"wide"``: particle variables over ``particle`` × ``time`` (``particle`` holds the
+        ids of every particle recorded at least once; NaN where a particle is absent: not
+        yet added, or removed). ``"long"``: one row per particle per snapshot along the
+        ``record`` dimension, with the coordinates ``particle_id``, ``time`` and
+        ``snapshot`` (the snapshot index) along it; the per-snapshot variables (energies,
+        wall forces, ``n_particles``) are over ``snapshot``, with the coordinate
+        ``snapshot_time``. Its size is the number of particle-snapshots, whatever the
+        number of ids ever used. ``"auto"``: wide until a particle has been removed, long
+        after.
+
+    Other dimensions: ``axis`` (x, z in 2-D; x, y, z in 3-D), ``spin_axis`` (3-D),
+    ``wall``, ``wall_axis``; energy parts are variables ``energy_<part>``.
     """
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout must be one of {LAYOUTS}, got {layout!r}")
+    if layout == "auto":
+        layout = "long" if sim._removed_any else "wide"
     import xarray as xr
 
     recs = sim._records
     nt = len(recs)
-    n = sim.n_particles
     dim = sim.dim
     axes = ["x", "z"] if dim == 2 else ["x", "y", "z"]
     nw = len(sim._walls)
+    times = np.array([r["time"] for r in recs], dtype=float)
+    long = layout == "long"
+    t_dim = "snapshot" if long else "time"
 
-    def stack(key, shape_tail):
-        out = np.full((n, nt, *shape_tail), np.nan)
-        for t, r in enumerate(recs):
-            m = r["n"]
-            out[:m, t] = r[key]
-        return out
+    def tail(kind):
+        if kind == "axis":
+            return (dim,), ("axis",)
+        if kind == "spin" and dim == 3:
+            return (3,), ("spin_axis",)
+        return (), ()
 
-    data = {
-        "position": (("particle", "time", "axis"), stack("positions", (dim,))),
-        "unwrapped_position": (("particle", "time", "axis"), stack("unwrapped", (dim,))),
-        "velocity": (("particle", "time", "axis"), stack("velocities", (dim,))),
-        "radius": (("particle", "time"), stack("radii", ())),
-        "coordination_number": (("particle", "time"), stack("coordination", ())),
-        "mean_normal_force": (("particle", "time"), stack("mean_normal_force", ())),
-    }
-    if dim == 2:
-        data["spin"] = (("particle", "time"), stack("spins", ()))
+    data = {}
+    if long:
+        sizes = np.array([r["ids"].size for r in recs], dtype=np.int64)
+        for var, key, kind in _PARTICLE_KEYS:
+            shape, dims = tail(kind)
+            vals = (
+                np.concatenate([np.asarray(r[key], float).reshape(-1, *shape) for r in recs])
+                if nt
+                else np.zeros((0, *shape))
+            )
+            data[var] = (("record", *dims), vals)
+        ids = np.concatenate([r["ids"] for r in recs]) if nt else np.zeros(0, np.int64)
+        coords = {
+            "particle_id": ("record", ids, {"long_name": "particle id"}),
+            "time": (
+                "record",
+                np.repeat(times, sizes),
+                {"units": "s", "long_name": "time", "standard_name": "time"},
+            ),
+            "snapshot": ("record", np.repeat(np.arange(nt), sizes), {"long_name": "snapshot"}),
+            "snapshot_time": (
+                "snapshot",
+                times,
+                {"units": "s", "long_name": "time of the snapshot", "standard_name": "time"},
+            ),
+        }
     else:
-        data["spin"] = (("particle", "time", "spin_axis"), stack("spins", (3,)))
+        every = np.unique(np.concatenate([r["ids"] for r in recs])) if nt else np.zeros(0, np.int64)
+        where = [np.searchsorted(every, r["ids"]) for r in recs]
+        for var, key, kind in _PARTICLE_KEYS:
+            shape, dims = tail(kind)
+            out = np.full((every.size, nt, *shape), np.nan)
+            for t, r in enumerate(recs):
+                out[where[t], t] = r[key]
+            data[var] = (("particle", "time", *dims), out)
+        coords = {
+            "particle": ("particle", every, {"long_name": "particle id"}),
+            "time": ("time", times, {"units": "s", "long_name": "time", "standard_name": "time"}),
+        }
     if nw:
         wf = np.full((nw, nt, dim), np.nan)
         wm = np.full((nw, nt, dim), np.nan)
@@ -67,20 +126,18 @@ def records_to_dataset(sim):
             k = r["wall_force"].shape[0]
             wf[:k, t] = r["wall_force"]
             wm[:k, t] = r["wall_mean_force"]
-        data["wall_force"] = (("wall", "time", "wall_axis"), wf)
-        data["wall_mean_force"] = (("wall", "time", "wall_axis"), wm)
+        data["wall_force"] = (("wall", t_dim, "wall_axis"), wf)
+        data["wall_mean_force"] = (("wall", t_dim, "wall_axis"), wm)
     ds = xr.Dataset(
         {k: (v[0], v[1], dict(_ATTRS[k])) for k, v in data.items()},
-        coords={
-            "particle": ("particle", np.arange(n), {"long_name": "particle id"}),
-            "time": (
-                "time",
-                np.array([r["time"] for r in recs]),
-                {"units": "s", "long_name": "time", "standard_name": "time"},
-            ),
-            "axis": ("axis", axes),
-        },
+        coords={**coords, "axis": ("axis", axes)},
     )
+    if long:
+        ds["n_particles"] = (
+            ("snapshot",),
+            np.array([r["ids"].size for r in recs], dtype=np.int64),
+            {"units": "1", "long_name": "number of particles in the snapshot"},
+        )
     if dim == 3:
         ds = ds.assign_coords(spin_axis=("spin_axis", ["x", "y", "z"]))
     if nw:
@@ -93,7 +150,7 @@ def records_to_dataset(sim):
         if part == "time":
             continue
         ds[f"energy_{part}"] = (
-            ("time",),
+            (t_dim,),
             np.array([r["energy"][part] for r in recs]),
             {"units": "J", "long_name": f"energy: {part.replace('_', ' ')}"},
         )
@@ -102,6 +159,7 @@ def records_to_dataset(sim):
             "title": "runout.dem discrete element simulation",
             "Conventions": "CF-1.8",
             "dimension": dim,
+            "layout": layout,
             "source": "runout.dem",
             "spin_convention": "2-D: counter-clockwise positive seen with x right and z up"
             if dim == 2
@@ -168,15 +226,25 @@ def write_vtk_series(dataset, directory, stem: str = "particles") -> Path:
     directory.mkdir(parents=True, exist_ok=True)
     dim = int(dataset.attrs.get("dimension", 3))
     entries = []
-    for t, time in enumerate(dataset["time"].values):
-        pos = dataset["position"].isel(time=t).values
-        keep = np.all(np.isfinite(pos), axis=1)
+    long = "record" in dataset.dims
+    times = dataset["snapshot_time"].values if long else dataset["time"].values
+    snap = dataset["snapshot"].values if long else None
+    for t, time in enumerate(times):
+        if long:
+            keep = snap == t
+            sel = {"record": np.flatnonzero(keep)}
+            keep = np.ones(int(keep.sum()), dtype=bool)
+        else:
+            sel = {"time": t}
+        pos = dataset["position"].isel(sel).values
+        if not long:
+            keep = np.all(np.isfinite(pos), axis=1)
         f = write_vtk(
             directory / f"{stem}_{t:05d}.vtk",
             pos[keep],
-            dataset["radius"].isel(time=t).values[keep],
-            dataset["velocity"].isel(time=t).values[keep],
-            dataset["spin"].isel(time=t).values[keep],
+            dataset["radius"].isel(sel).values[keep],
+            dataset["velocity"].isel(sel).values[keep],
+            dataset["spin"].isel(sel).values[keep],
             dim=dim,
         )
         entries.append(f'    <DataSet timestep="{time:.17g}" file="{f.name}"/>')

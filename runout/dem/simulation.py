@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,9 +36,10 @@ from runout.dem.materials import (
     wall_parameters,
 )
 from runout.dem.neighbours import brute_force_pairs, build_verlet
-from runout.dem.walls import MAX_WALL_CONTACTS, NFPAR, NIPAR, Wall
+from runout.dem.state import ParticleState
+from runout.dem.walls import NFPAR, NIPAR, Wall
 
-__all__ = ["Simulation"]
+__all__ = ["RemovedParticles", "Simulation"]
 
 _REASONS = {1: "non-finite state", 2: "overlap", 3: "energy growth"}
 ENERGY_PARTS = (
@@ -52,6 +55,40 @@ ENERGY_PARTS = (
     "fluid_work",
 )
 _EIDX = (E_KT, E_KR, E_PG, E_EN, E_ET, E_DDASH, E_DFRIC, E_DMASS, E_DLOCAL, E_WFLUID)
+
+
+def _as_ids(ids) -> np.ndarray:
+    arr = np.asarray(ids)
+    if arr.size and arr.dtype.kind not in "iu":
+        raise ValueError(f"particle ids must be integers, got {arr.dtype} values")
+    return arr.astype(np.int64).ravel()
+
+
+@dataclass(frozen=True)
+class RemovedParticles:
+    """What :meth:`Simulation.remove_particles` took out, in the order of the ids given.
+
+    Attributes
+    ----------
+    ids : ndarray of int64, (k,)
+    masses, radii, volumes : ndarray, (k,)
+        kg, m, m³.
+    positions, velocities : ndarray, (k, dim)
+        Centres (wrapped into the box on periodic axes) and velocities (last half step).
+    spins : ndarray
+        (k, 3) in 3-D, (k,) counter-clockwise in 2-D (rad/s).
+    time : float
+        Simulation time of the removal (s).
+    """
+
+    ids: np.ndarray
+    masses: np.ndarray
+    radii: np.ndarray
+    volumes: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    spins: np.ndarray
+    time: float
 
 
 def _as_points(a, n_expected, dim, name) -> np.ndarray:
@@ -118,9 +155,10 @@ class Simulation:
         Renumber the particles internally in the order of their contact-detection cells at
         every neighbour-list rebuild, so that particles close in space are close in memory
         (the cost per particle-step then stays flat as N grows). The user-facing particle
-        ids — the indices :meth:`add_particles` returns, the row order of
-        :attr:`positions` and of the results — never change. None: when there are at
-        least ``SORT_THRESHOLD`` particles (below that everything fits in the cache).
+        ids (:attr:`particle_ids`, what :meth:`add_particles` returns) and the row order
+        of :attr:`positions` and of the results (ascending ids) never change with it.
+        None: when there are at least ``SORT_THRESHOLD`` particles (below that
+        everything fits in the cache).
     """
 
     PARALLEL_THRESHOLD = 2000
@@ -215,27 +253,13 @@ class Simulation:
 
         self.time = 0.0
         self._nsteps = 0
-        n = 0
-        self._x = np.zeros((n, 3))
-        self._v = np.zeros((n, 3))
-        self._w = np.zeros((n, 3))
-        self._rad = np.zeros(n)
-        self._mass = np.zeros(n)
-        self._inertia = np.zeros(n)
-        self._vol = np.zeros(n)
-        self._density = np.zeros(n)
-        self._fixed = np.zeros(n, dtype=np.bool_)
-        self._mat = np.zeros(n, dtype=np.int64)
-        self._image = np.zeros((n, 3), dtype=np.int64)
-        self._xb = np.zeros((n, 3))
-        self._ufl = np.zeros((n, 3))
-        self._wcount = np.zeros(n, dtype=np.int64)  # wall contacts at the last step
-        self._wfn = np.zeros(n)  # their Σ|F_n|
-        self._bad = np.zeros(n, dtype=np.int64)
-        self._order = np.zeros(n, dtype=np.int64)  # internal index -> particle id
-        self._rank = np.zeros(n, dtype=np.int64)  # particle id -> internal index
+        self._p = ParticleState()  # every per-particle array, in the internal order
+        self._rank = np.zeros(0, dtype=np.int64)  # user row -> internal row
+        self._next_id = 0  # ids are never reused
+        self._removed_any = False
         self._nsorts = 0
-        self._sorted = False
+        self._sorted = False  # user rows are not the internal rows
+        self._renumbered = False  # ids are not the internal rows
         self._ptr = np.zeros(1, dtype=np.int64)
         self._nbr = np.zeros(0, dtype=np.int64)
         self._ht = np.zeros((0, 3))
@@ -324,19 +348,7 @@ class Simulation:
             soff += ns
         self._wdata = np.concatenate(datas) if datas else np.zeros(0)
         self._nslots = soff
-        n = self._x.shape[0]
-        old = getattr(self, "_wht", None)
-        self._wht = np.zeros((n, soff, 3))
-        self._whr = np.zeros((n, soff, 3))
-        self._whn = np.zeros((n, soff, 3))
-        if old is not None and old.shape[1] <= soff:
-            m = min(old.shape[0], n)
-            self._wht[:m, : old.shape[1]] = old[:m]
-            self._whr[:m, : old.shape[1]] = self._whr_old[:m]
-            self._whn[:m, : old.shape[1]] = self._whn_old[:m]
-        self._whr_old = self._whr
-        self._whn_old = self._whn
-        self._scratch = np.zeros((n, MAX_WALL_CONTACTS, 4))
+        self._p.set_slots(soff)
         self._wimp = (
             np.zeros((nw, 3))
             if not hasattr(self, "_wimp")
@@ -345,15 +357,6 @@ class Simulation:
         self._winst = np.zeros((nw, 3))
         self._wimp_last = self._wimp.copy()
         self._t_last_record = self.time if hasattr(self, "time") else 0.0
-
-    def _resize_particle_arrays(self, n_new: int):
-        n = self._x.shape[0]
-        self._wht = np.concatenate([self._wht, np.zeros((n_new, self._nslots, 3))])
-        self._whr = np.concatenate([self._whr, np.zeros((n_new, self._nslots, 3))])
-        self._whn = np.concatenate([self._whn, np.zeros((n_new, self._nslots, 3))])
-        self._whr_old = self._whr
-        self._whn_old = self._whn
-        self._scratch = np.zeros((n + n_new, MAX_WALL_CONTACTS, 4))
 
     # ------------------------------------------------------------------ building
     def add_particles(
@@ -368,7 +371,14 @@ class Simulation:
         fixed: bool = False,
         overlap_tolerance: float = 0.01,
     ) -> np.ndarray:
-        """Add particles; returns their ids (indices into the state arrays).
+        """Add particles; returns their ids.
+
+        Ids (int64) are given in increasing order and never reused. Row ``i`` of every
+        state array (:attr:`positions`, :attr:`velocities`, …) belongs to
+        ``particle_ids[i]``, rows in ascending id order. Until a particle is removed the
+        ids equal the row indices (as they always did); after :meth:`remove_particles` they
+        do not — a caller that indexes the state arrays with ids must then go through
+        :meth:`rows_of` (the first removal warns about it with a ``FutureWarning``).
 
         Parameters
         ----------
@@ -388,12 +398,18 @@ class Simulation:
         overlap_tolerance : float
             Largest initial overlap allowed, as a fraction of the smaller radius.
 
+        Returns
+        -------
+        ndarray of int64
+            The ids of the new particles.
+
         Raises
         ------
         ValueError
             On a non-positive or non-finite radius or density, non-finite positions or
             velocities, a particle outside the domain, or an overlap beyond the tolerance;
-            the message names the particle (index in this call).
+            the message names the particle (index in this call; an existing particle by
+            its id).
         """
         if material is None:
             raise ValueError("add_particles needs a material (LinearSpringDashpot or HertzMindlin)")
@@ -456,9 +472,9 @@ class Simulation:
             mass = rho * vol
             inertia = 0.4 * mass * rad**2
         # overlaps, against the new and the existing particles
-        allx = np.concatenate([self._x, x3])
-        allr = np.concatenate([self._rad, rad])
-        n0 = self._x.shape[0]
+        allx = np.concatenate([self._p.x, x3])
+        allr = np.concatenate([self._p.rad, rad])
+        n0 = self._p.n
         if n0 + n > 1:
             length = self._fpar[10:13]
             ptr, nbr = build_verlet(
@@ -485,39 +501,42 @@ class Simulation:
                         + (
                             f"particle {a - n0} of this call"
                             if a >= n0
-                            else f"existing particle {int(self._order[a])}"
+                            else f"existing particle {int(self._p.order[a])}"
                         )
                         + f" by {rel[k]:.3g} of its radius (tolerance {overlap_tolerance})"
                     )
         mi = self._material_index(material)
-        self._resize_particle_arrays(n)
-        self._x = allx
-        self._v = np.concatenate([self._v, v3])
-        self._w = np.concatenate([self._w, spn])
-        self._rad = allr
-        self._mass = np.concatenate([self._mass, mass])
-        self._inertia = np.concatenate([self._inertia, inertia])
-        self._vol = np.concatenate([self._vol, vol])
-        self._density = np.concatenate([self._density, rho])
-        self._fixed = np.concatenate([self._fixed, np.full(n, bool(fixed))])
         if fixed:
-            self._v[n0:] = 0.0
-            self._w[n0:] = 0.0
-        self._mat = np.concatenate([self._mat, np.full(n, mi, dtype=np.int64)])
-        self._image = np.concatenate([self._image, np.zeros((n, 3), dtype=np.int64)])
-        self._xb = np.concatenate([self._xb, x3])
-        self._ufl = np.concatenate([self._ufl, np.zeros((n, 3))])
-        self._wcount = np.zeros(n0 + n, dtype=np.int64)
-        self._wfn = np.zeros(n0 + n)
-        self._bad = np.zeros(n0 + n, dtype=np.int64)
-        self._order = np.concatenate([self._order, np.arange(n0, n0 + n)])
+            v3[:] = 0.0
+            spn[:] = 0.0
+        ids = np.arange(self._next_id, self._next_id + n, dtype=np.int64)
+        self._next_id += n
+        self._p.append(
+            n,
+            x=x3,
+            v=v3,
+            w=spn,
+            rad=rad,
+            mass=mass,
+            inertia=inertia,
+            vol=vol,
+            density=rho,
+            fixed=bool(fixed),
+            mat=mi,
+            xb=x3,
+            order=ids,
+        )
+        # the wall contacts of the last step are forgotten until the next step
+        self._p.wcount[:] = 0
+        self._p.wfn[:] = 0.0
+        self._p.bad[:] = 0
         self._sync_order()
         self._ipar[9] = 0
         # pad the neighbour rows of the new particles (no old neighbours)
         self._ptr = np.concatenate([self._ptr, np.full(n, self._ptr[-1])])
         self._ipar[5] = 1
         self._e0 = None
-        return np.arange(n0, n0 + n)
+        return ids
 
     def add_wall(self, wall: Wall, material: Material) -> int:
         """Add a wall or obstacle with its contact material; returns its index.
@@ -543,34 +562,157 @@ class Simulation:
     @property
     def n_particles(self) -> int:
         """Number of particles."""
-        return self._x.shape[0]
+        return self._p.n
 
     # The state arrays are in the internal order (cell order when spatially sorted):
-    # internal row i holds particle id _order[i]; particle id p is internal row _rank[p].
+    # internal row i holds particle id _p.order[i]. The user-facing rows are in ascending
+    # id order; user row r is internal row _rank[r] and holds id particle_ids[r].
     def _sync_order(self):
-        """Recompute ``_rank`` from ``_order`` (after a renumbering or added particles)."""
+        """Recompute ``_rank`` from the ids (after a renumbering, an addition or a removal)."""
         self._nsorts = int(self._ipar[12])
-        self._sorted = bool(np.any(self._order != np.arange(self._order.size)))
-        self._rank = np.empty_like(self._order)
-        self._rank[self._order] = np.arange(self._order.size)
+        order = self._p.order
+        n = order.size
+        ident = np.arange(n)
+        self._renumbered = bool(np.any(order != ident))  # ids differ from internal rows
+        if self._removed_any:
+            self._rank = np.argsort(order, kind="stable")
+        else:  # ids are 0 … N−1
+            self._rank = np.empty_like(order)
+            self._rank[order] = ident
+        self._sorted = bool(np.any(self._rank != ident))  # user rows differ from internal
 
     def _by_id(self, a: np.ndarray) -> np.ndarray:
-        """Rows of an internal per-particle array in particle-id order (a copy)."""
+        """Rows of an internal per-particle array in user-row (ascending id) order (a copy)."""
         return a[self._rank] if self._sorted else a.copy()
+
+    @property
+    def particle_ids(self) -> np.ndarray:
+        """Particle ids (int64, ascending), row-aligned with every state array.
+
+        Row ``i`` of :attr:`positions`, :attr:`velocities`, :attr:`spins`, :attr:`radii`,
+        :attr:`masses`, :attr:`external_forces` … belongs to particle ``particle_ids[i]``.
+        Ids are given by :meth:`add_particles` in increasing order and never reused; until a
+        particle is removed they equal the row indices.
+        """
+        return self._p.order[self._rank] if self._sorted else self._p.order.copy()
+
+    def rows_of(self, ids) -> np.ndarray:
+        """Rows of the state arrays that hold the particles ``ids`` (in the order given).
+
+        Raises
+        ------
+        ValueError
+            If an id is not (or no longer) in the simulation, or not an integer.
+        """
+        ids = _as_ids(ids)
+        have = self.particle_ids
+        if ids.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        rows = np.minimum(np.searchsorted(have, ids), max(have.size - 1, 0))
+        missing = np.ones(ids.size, bool) if have.size == 0 else have[rows] != ids
+        if np.any(missing):
+            bad = int(ids[np.flatnonzero(missing)[0]])
+            raise ValueError(f"particle id {bad} is not in the simulation")
+        return rows.astype(np.int64)
+
+    def remove_particles(self, ids) -> RemovedParticles:
+        """Remove particles; returns what they carried out, in the order of ``ids``.
+
+        Every per-particle array is compacted (the state, the wall-contact histories, the
+        internal spatial-sort order) and so is every per-contact array: the pairs of a
+        removed particle leave the neighbour list, the pairs of the others keep their
+        tangential and rolling histories, and no list rebuild is forced (the list stays
+        valid). The ids of the other particles do not change, but their rows do: after a
+        removal ``particle_ids[i]`` (or :meth:`rows_of`) says which particle row ``i``
+        holds — the ids :meth:`add_particles` returned are then no longer row indices
+        (a ``FutureWarning`` says so at the first removal).
+
+        Parameters
+        ----------
+        ids : int or array_like of int
+            Particle ids (as returned by :meth:`add_particles`), each at most once.
+
+        Returns
+        -------
+        RemovedParticles
+            ``ids``, ``masses``, ``radii``, ``volumes``, ``positions`` (wrapped into the box
+            on periodic axes), ``velocities`` and ``spins`` (as the properties of the same
+            names) of the removed particles, and the ``time``.
+
+        Raises
+        ------
+        ValueError
+            If an id is not in the simulation, is given twice or is not an integer.
+        """
+        ids = _as_ids(ids)
+        uniq, counts = np.unique(ids, return_counts=True)
+        if np.any(counts > 1):
+            raise ValueError(f"particle id {int(uniq[np.argmax(counts > 1)])} is given twice")
+        rows = self.rows_of(ids)
+        internal = self._rank[rows]
+        p = self._p
+        if self.dim == 2:
+            spins = -p.w[internal, 1]
+        else:
+            spins = p.w[internal].copy()
+        out = RemovedParticles(
+            ids=ids.copy(),
+            masses=p.mass[internal].copy(),
+            radii=p.rad[internal].copy(),
+            volumes=p.vol[internal].copy(),
+            positions=p.x[internal][:, self._axes],
+            velocities=p.v[internal][:, self._axes],
+            spins=spins,
+            time=float(self.time),
+        )
+        if ids.size == 0:
+            return out
+        if not self._removed_any:
+            warnings.warn(
+                "particles were removed: from now on the ids returned by add_particles are "
+                "not row indices of the state arrays; rows follow Simulation.particle_ids "
+                "(use Simulation.rows_of(ids) to find a particle's row)",
+                FutureWarning,
+                stacklevel=2,
+            )
+        keep = np.ones(p.n, dtype=bool)
+        keep[internal] = False
+        self._compact(keep)
+        self._ipar[9] = 0
+        self._e0 = None
+        return out
+
+    def _compact(self, keep: np.ndarray) -> None:
+        """Keep the particles ``keep`` (internal rows): per-particle and per-pair arrays."""
+        n = self._p.n
+        new_index = np.cumsum(keep) - 1
+        ii = np.repeat(np.arange(n), np.diff(self._ptr))
+        sel = keep[ii] & keep[self._nbr]
+        n_new = int(keep.sum())
+        counts = np.bincount(new_index[ii[sel]], minlength=n_new)
+        self._ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self._nbr = new_index[self._nbr[sel]].astype(np.int64)
+        self._psh = self._psh[sel]
+        self._ht = self._ht[sel]
+        self._hr = self._hr[sel]
+        self._pst = self._pst[sel]
+        self._p.take(np.flatnonzero(keep))
+        self._removed_any = True
+        self._sync_order()
 
     def _unwrap(self) -> np.ndarray:
         length = np.where(self._periodic, self._hi - self._lo, 0.0)
-        return self._x + self._image * length
+        return self._p.x + self._p.image * length
 
     @property
     def positions(self) -> np.ndarray:
         """Particle centres, (N, dim) (a copy; periodic axes wrapped into the box)."""
-        return self._by_id(self._x)[:, self._axes]
+        return self._by_id(self._p.x)[:, self._axes]
 
     @positions.setter
     def positions(self, value):
         pos = _as_points(value, self.n_particles, self.dim, "position")
-        self._x[np.ix_(self._rank, self._axes)] = pos
+        self._p.x[np.ix_(self._rank, self._axes)] = pos
         self._ipar[5] = 1
 
     @property
@@ -581,44 +723,44 @@ class Simulation:
     @property
     def velocities(self) -> np.ndarray:
         """Particle velocities (at the last half step), (N, dim)."""
-        return self._by_id(self._v)[:, self._axes]
+        return self._by_id(self._p.v)[:, self._axes]
 
     @velocities.setter
     def velocities(self, value):
         vel = _as_points(value, self.n_particles, self.dim, "velocity")
-        self._v[np.ix_(self._rank, self._axes)] = vel
-        self._v[self._fixed] = 0.0
+        self._p.v[np.ix_(self._rank, self._axes)] = vel
+        self._p.v[self._p.fixed] = 0.0
 
     @property
     def spins(self) -> np.ndarray:
         """Angular velocities: (N, 3) in 3-D; (N,) counter-clockwise in 2-D."""
         if self.dim == 2:
-            return -self._by_id(self._w[:, 1])
-        return self._by_id(self._w)
+            return -self._by_id(self._p.w[:, 1])
+        return self._by_id(self._p.w)
 
     @spins.setter
     def spins(self, value):
         if self.dim == 2:
             s = -np.broadcast_to(np.asarray(value, float), (self.n_particles,))
-            self._w[self._rank, 1] = s
+            self._p.w[self._rank, 1] = s
         else:
-            self._w[self._rank] = _as_points(value, self.n_particles, 3, "spin")
-        self._w[self._fixed] = 0.0
+            self._p.w[self._rank] = _as_points(value, self.n_particles, 3, "spin")
+        self._p.w[self._p.fixed] = 0.0
 
     @property
     def radii(self) -> np.ndarray:
         """Particle radii, (N,)."""
-        return self._by_id(self._rad)
+        return self._by_id(self._p.rad)
 
     @property
     def masses(self) -> np.ndarray:
         """Particle masses, (N,)."""
-        return self._by_id(self._mass)
+        return self._by_id(self._p.mass)
 
     @property
     def inertias(self) -> np.ndarray:
         """Moments of inertia, (N,)."""
-        return self._by_id(self._inertia)
+        return self._by_id(self._p.inertia)
 
     @property
     def n_steps(self) -> int:
@@ -657,18 +799,18 @@ class Simulation:
         """
         if self.n_particles == 0:
             raise ValueError("critical_time_step needs particles")
-        mob = ~self._fixed
+        mob = ~self._p.fixed
         if not mob.any():
             return math.inf
         best = math.inf
         law = self._materials[0].law
         if law == HertzMindlin.law:
             for k, m in enumerate(self._materials):
-                sel = mob & (self._mat == k)
+                sel = mob & (self._p.mat == k)
                 if not sel.any():
                     continue
-                r = self._rad[sel].min()
-                rho = self._density[sel][np.argmin(self._rad[sel])]
+                r = self._p.rad[sel].min()
+                rho = self._p.density[sel][np.argmin(self._p.rad[sel])]
                 g = m.shear_modulus
                 nu = m.poisson_ratio
                 best = min(best, math.pi * r * math.sqrt(rho / g) / (0.1631 * nu + 0.8766))
@@ -681,7 +823,7 @@ class Simulation:
                 return min(dt_n, dt_t)
 
             def lightest(k, n_):
-                sel = np.sort(self._mass[mob & (self._mat == k)])
+                sel = np.sort(self._p.mass[mob & (self._p.mat == k)])
                 return sel[:n_]
 
             for a in range(len(self._materials)):
@@ -695,7 +837,7 @@ class Simulation:
                         cands.append(la[0] * la[1] / (la[0] + la[1]))
                     elif a != b and lb.size:
                         cands.append(la[0] * lb[0] / (la[0] + lb[0]))
-                    if np.any(self._fixed & (self._mat == b)):
+                    if np.any(self._p.fixed & (self._p.mat == b)):
                         cands.append(la[0])
                     if cands:
                         p = self._pp[a, b]
@@ -706,7 +848,9 @@ class Simulation:
                         continue
                     best = min(best, lim(p[1], p[2], p[3], la[0]))
         if self.fluid is not None and self.fluid.viscosity > 0:
-            tau = self._mass[mob] / (3.0 * math.pi * self.fluid.viscosity * 2.0 * self._rad[mob])
+            tau = self._p.mass[mob] / (
+                3.0 * math.pi * self.fluid.viscosity * 2.0 * self._p.rad[mob]
+            )
             best = min(best, 2.0 * float(tau.min()))
         return best
 
@@ -747,14 +891,14 @@ class Simulation:
     def _skin_value(self) -> float:
         if self._skin is not None:
             return self._skin
-        return 0.2 * float(self._rad.max()) if self.n_particles else 0.0
+        return 0.2 * float(self._p.rad.max()) if self.n_particles else 0.0
 
     def _prepare(self):
         if self.n_particles == 0:
             raise ValueError("the simulation has no particles")
         skin = self._skin_value()
         if self._periodic.any():
-            cut = 2.0 * float(self._rad.max()) + skin
+            cut = 2.0 * float(self._p.rad.max()) + skin
             for a in np.flatnonzero(self._periodic):
                 if self._hi[a] - self._lo[a] <= 2.0 * cut:
                     raise ValueError(
@@ -787,8 +931,8 @@ class Simulation:
             + e["elastic_normal"]
             + e["elastic_tangential"]
         )
-        kin = 0.5 * float(np.sum(self._mass * (self._v**2).sum(1))) + 0.5 * float(
-            np.sum(self._inertia * (self._w**2).sum(1))
+        kin = 0.5 * float(np.sum(self._p.mass * (self._p.v**2).sum(1))) + 0.5 * float(
+            np.sum(self._p.inertia * (self._p.w**2).sum(1))
         )
         self._fpar[17] = max(self._fpar[17], kin)
         self._fpar[18] = e["gravitational"]
@@ -798,66 +942,73 @@ class Simulation:
 
     def _probe_energy(self) -> dict:
         """Energy at the current time from one trial step on a copy of the state."""
-        state, hist = self._clone_arrays()
         ebuf = np.zeros(E_FIELDS)
         fpar = self._fpar.copy()
         fpar[16] = 0.0
         fpar[15] = np.inf
         ipar = self._ipar.copy()
         fpar[19] = self.time
-        engine.advance(
+        self._run_kernel(
             1,
-            *state,
-            self._pp,
-            *self._wall_args(hist),
+            self._p.copy(),
+            tuple(a.copy() for a in self._pairs()),
             fpar,
             ipar,
             ebuf,
             np.zeros_like(self._wimp),
             np.zeros_like(self._winst),
-            np.zeros_like(self._wcount),
-            np.zeros_like(self._wfn),
-            np.zeros_like(self._bad),
             np.zeros(4, dtype=np.int64),
         )
         return self._energy_dict(ebuf, cumulative=False)
 
-    def _state_arrays(self):
-        """The per-particle and per-pair arrays :func:`engine.advance` takes first."""
-        return (
-            self._x,
-            self._v,
-            self._w,
-            self._rad,
-            self._mass,
-            self._inertia,
-            self._vol,
-            self._density,
-            self._fixed,
-            self._mat,
-            self._image,
-            self._xb,
-            self._ufl,
-            self._order,
-            self._ptr,
-            self._nbr,
-            self._psh,
-            self._ht,
-            self._hr,
-            self._pst,
-        )
+    def _pairs(self) -> tuple[np.ndarray, ...]:
+        """The per-pair arrays of the half list (CSR), in the internal numbering."""
+        return (self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst)
 
-    def _clone_arrays(self):
-        return (
-            [a.copy() for a in self._state_arrays()],
-            [a.copy() for a in (self._wht, self._whr, self._whn, self._scratch)],
-        )
+    def _run_kernel(self, nsteps, p, pairs, fpar, ipar, ebuf, wimp, winst, status):
+        """:func:`engine.advance` for ``nsteps`` steps of the state ``p``.
 
-    def _wall_args(self, hist=None):
-        if hist is None:
-            wht, whr, whn, scr = self._wht, self._whr, self._whn, self._scratch
-        else:
-            wht, whr, whn, scr = hist
+        Applies the renumberings the kernel asks for (:meth:`ParticleState.permute`) and
+        continues; returns the pair arrays. ``status[0]`` is non-zero after a blow-up.
+        """
+        start = int(ipar[7])
+        renum = np.zeros(0, dtype=np.int64)  # new row of every row of the pair list
+        built = int(ipar[6])  # lists built when renum was set
+        ipar[13] = 0
+        while True:
+            out = engine.advance(
+                nsteps - int(ipar[13]),
+                *p.kernel_arrays(),
+                *pairs,
+                self._pp,
+                *self._wall_args(p),
+                fpar,
+                ipar,
+                ebuf,
+                wimp,
+                winst,
+                p.wcount,
+                p.wfn,
+                p.bad,
+                status,
+                renum,
+            )
+            pairs = out[:6]
+            if status[0] != engine.RENUMBER:
+                return pairs
+            perm = out[6]
+            new_of_old = np.empty(p.n, dtype=np.int64)
+            new_of_old[perm] = np.arange(p.n)
+            # composed with a renumbering that no list has used yet
+            fresh = renum.size == 0 or int(ipar[6]) != built
+            renum = new_of_old if fresh else new_of_old[renum]
+            built = int(ipar[6])
+            p.permute(perm)
+            ipar[12] += 1
+            ipar[13] = int(ipar[7]) - start
+            status[0] = 0
+
+    def _wall_args(self, p: ParticleState):
         return (
             self._wtype,
             self._wip,
@@ -869,10 +1020,10 @@ class Simulation:
             self._wnslot,
             self._wpp,
             # 2-D views: row i * n_slots + slot (no per-contact array objects in the kernel)
-            wht.reshape(-1, 3),
-            whr.reshape(-1, 3),
-            whn.reshape(-1, 3),
-            scr,
+            p.wht.reshape(-1, 3),
+            p.whr.reshape(-1, 3),
+            p.whn.reshape(-1, 3),
+            p.scratch,
         )
 
     def _energy_dict(self, ebuf, cumulative=True) -> dict:
@@ -899,26 +1050,22 @@ class Simulation:
             m = min(chunk, nsteps - done)
             if self.fluid is not None:
                 u = self.fluid.velocity_at(self.positions, self.time, self.dim)
-                self._ufl[np.ix_(self._rank, self._axes)] = u
+                self._p.ufl[np.ix_(self._rank, self._axes)] = u
                 # the fluid can bring the particles up to its speed: energy it may supply
                 self._fpar[20] = max(self._fpar[20], float(np.sum(self.masses * (u**2).sum(1))))
             self._fpar[19] = self.time
-            out = engine.advance(
+            pairs = self._run_kernel(
                 m,
-                *self._state_arrays(),
-                self._pp,
-                *self._wall_args(),
+                self._p,
+                self._pairs(),
                 self._fpar,
                 self._ipar,
                 self._ebuf,
                 self._wimp,
                 self._winst,
-                self._wcount,
-                self._wfn,
-                self._bad,
                 self._status,
             )
-            self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst = out
+            self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst = pairs
             if self._ipar[12] != self._nsorts:
                 self._sync_order()
             if self._status[0] != 0:
@@ -935,13 +1082,13 @@ class Simulation:
         reason = _REASONS.get(code, "unknown")
         self.record()
         # internal rows -> particle ids
-        who = int(self._order[iwho]) if iwho >= 0 else -1
-        other = int(self._order[iother]) if iother >= 0 else -1
+        who = int(self._p.order[iwho]) if iwho >= 0 else -1
+        other = int(self._p.order[iother]) if iother >= 0 else -1
         where = f"particle {who}"
         if code == 2 and other >= 0:
             where += f" (overlap with particle {other})"
         if iwho >= 0:
-            pos = self._x[iwho, self._axes]
+            pos = self._p.x[iwho, self._axes]
             where += f" at {np.array2string(pos, precision=4)}"
         raise InstabilityError(
             f"DEM run became unstable at step {step} (t = {self.time:.6g} s, dt = "
@@ -1053,7 +1200,7 @@ class Simulation:
         ii = np.repeat(np.arange(n), np.diff(self._ptr))
         on = self._pst[:, 0] > 0.0
         return (
-            self._wcount
+            self._p.wcount
             + np.bincount(ii[on], minlength=n)
             + np.bincount(self._nbr[on], minlength=n)
         )
@@ -1065,27 +1212,27 @@ class Simulation:
         on = self._pst[:, 0] > 0.0
         fn = np.abs(self._pst[on, 1])
         return (
-            self._wfn
+            self._p.wfn
             + np.bincount(ii[on], weights=fn, minlength=n)
             + np.bincount(self._nbr[on], weights=fn, minlength=n)
         )
 
     def _pairs_by_id(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
         """Internal pairs as particle-id pairs ``(i, j)``, ``i < j``, sorted by (i, j)."""
-        if self._sorted:
-            a, b = self._order[ii], self._order[jj]
+        if self._renumbered:
+            a, b = self._p.order[ii], self._p.order[jj]
             ii, jj = np.minimum(a, b), np.maximum(a, b)
             srt = np.lexsort((jj, ii))
             ii, jj = ii[srt], jj[srt]
         return np.column_stack([ii, jj]).astype(np.int64)
 
     def neighbour_pairs(self) -> np.ndarray:
-        """Pairs ``(i, j)``, ``i < j``, of the current Verlet list, (npairs, 2)."""
+        """Particle-id pairs ``(i, j)``, ``i < j``, of the current Verlet list, (npairs, 2)."""
         ii = np.repeat(np.arange(self.n_particles), np.diff(self._ptr))
         return self._pairs_by_id(ii, self._nbr)
 
     def contact_pairs(self) -> np.ndarray:
-        """Pairs ``(i, j)`` in contact at the last force evaluation, (ncontacts, 2)."""
+        """Particle-id pairs ``(i, j)`` in contact at the last force evaluation, (ncontacts, 2)."""
         ii = np.repeat(np.arange(self.n_particles), np.diff(self._ptr))
         on = self._pst[:, 0] > 0.0
         return self._pairs_by_id(ii[on], self._nbr[on])
@@ -1094,10 +1241,10 @@ class Simulation:
         """O(N²) reference: pairs closer than ``R_i + R_j + extra`` (tests)."""
         length = self._fpar[10:13].copy()
         pairs = brute_force_pairs(
-            self._x, self._rad, extra, self._fpar[7:10].copy(), length, self._periodic
+            self._p.x, self._p.rad, extra, self._fpar[7:10].copy(), length, self._periodic
         )
         if pairs.size:
-            keep = ~(self._fixed[pairs[:, 0]] & self._fixed[pairs[:, 1]])
+            keep = ~(self._p.fixed[pairs[:, 0]] & self._p.fixed[pairs[:, 1]])
             pairs = pairs[keep]
         return self._pairs_by_id(pairs[:, 0], pairs[:, 1])
 
@@ -1133,14 +1280,31 @@ class Simulation:
                 "wall_mean_force": mean_force[:, self._axes].copy(),
                 "energy": e,
                 "n": n,
+                "ids": self.particle_ids,
             }
         )
 
-    def results(self):
-        """The snapshots as an :class:`xarray.Dataset` (``particle`` × ``time``)."""
+    def results(self, layout: str = "auto"):
+        """The snapshots as an :class:`xarray.Dataset`.
+
+        Each snapshot (:meth:`record`) keeps the ids present and their state, so records
+        keep working while particles come and go.
+
+        Parameters
+        ----------
+        layout : {"auto", "wide", "long"}
+            ``"wide"``: ``particle`` × ``time`` (coordinate ``particle``: the ids recorded
+            at least once; NaN where a particle is absent — the layout of runs without
+            removals). ``"long"``: one row per particle and snapshot along ``record``, with
+            the coordinates ``particle_id`` and ``time`` (and ``snapshot``, its index) along
+            it; per-snapshot variables (energies, wall forces, ``n_particles``) over
+            ``snapshot`` with ``snapshot_time``. ``"auto"`` (default): wide until a
+            particle has been removed, long after. E.g. the track of particle 7 in the long
+            layout: ``ds.isel(record=np.flatnonzero(ds.particle_id.values == 7))``.
+        """
         from runout.dem.output import records_to_dataset
 
-        return records_to_dataset(self)
+        return records_to_dataset(self, layout)
 
     def write_vtk(self, path) -> None:
         """Write the current particles as a legacy VTK file (points with radius, velocity)."""

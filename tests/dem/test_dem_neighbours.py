@@ -93,10 +93,10 @@ def test_lists_stay_valid_through_rebuilds():
     now = as_set(sim.brute_force_pairs(0.0))
     assert now <= listed
     # positions of the last force evaluation
-    x_prev = sim._x - sim._v * sim.dt
+    x_prev = sim._p.x - sim._p.v * sim.dt
     length = sim._fpar[10:13].copy()
     ref = as_set(
-        brute_force_pairs(x_prev, sim._rad, 0.0, sim._fpar[7:10].copy(), length, sim._periodic)
+        brute_force_pairs(x_prev, sim._p.rad, 0.0, sim._fpar[7:10].copy(), length, sim._periodic)
     )
     got = as_set(sim.contact_pairs())
     assert len(ref) > 5

@@ -68,7 +68,7 @@ def springs_by_id(sim):
     ii = np.repeat(np.arange(sim.n_particles), np.diff(sim._ptr))
     out = {}
     for k in np.flatnonzero(sim._pst[:, 0] > 0):
-        a, b = int(sim._order[ii[k]]), int(sim._order[sim._nbr[k]])
+        a, b = int(sim._p.order[ii[k]]), int(sim._p.order[sim._nbr[k]])
         sign = 1.0 if a < b else -1.0  # the spring of (j, i) is minus that of (i, j)
         out[(min(a, b), max(a, b))] = sign * sim._ht[k]
     return out
@@ -129,7 +129,7 @@ def test_ids_stay_put_when_sorted():
     x0 = sim.positions
     r0 = sim.radii
     sim.step(50)
-    assert sim._sorted and np.any(sim._order != np.arange(n0))
+    assert sim._sorted and np.any(sim._p.order != np.arange(n0))
     np.testing.assert_array_equal(sim.radii, r0)
     # each row is still the same particle
     assert np.abs(sim.unwrapped_positions - x0).max() < 0.05
