@@ -169,8 +169,8 @@ STATE = ("positions", "velocities", "spins")
 def snapshot(sim) -> dict[str, np.ndarray]:
     """Final state, energy parts and the numeric variables of the results Dataset."""
     out = {k: np.asarray(getattr(sim, k)) for k in STATE}
-    e = sim.energy()
-    out["energy"] = np.array([e[k] for k in sorted(e)])
+    for key, val in sim.energy().items():
+        out[f"energy.{key}"] = np.array(val)
     ds = sim.results()
     for name in sorted(ds.data_vars):
         vals = ds[name].values
@@ -198,6 +198,7 @@ def compare(a_path: str, b_path: str, only: str | None) -> int:
         if only == "state" and kind not in STATE:
             continue
         if key not in a.files or key not in b.files:
+            # a new output (or one dropped): reported, not counted as a difference
             print(f"{key}: only in {'the first' if key in a.files else 'the second'}")
             continue
         x, y = a[key], b[key]
