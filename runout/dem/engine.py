@@ -16,9 +16,9 @@ One call of :func:`advance` runs ``nsteps`` steps without returning to Python. A
    same memory; one buffer on the serial path);
 3. :func:`particle_update` — parallel over particles: each one *gathers* its force from the
    per-thread buffers (and clears them), adds its wall and obstacle contacts, gravity,
-   buoyancy and drag, and integrates (below). With one thread the result does not depend on
-   the chunking; with several the summation order of a particle's contacts may differ from
-   run to run (round-off only);
+   buoyancy, drag and the external forces, and integrates (below). With one thread the
+   result does not depend on the chunking; with several the summation order of a
+   particle's contacts may differ from run to run (round-off only);
 4. serial bookkeeping of the per-chunk sums: wall forces, energy, blow-up checks.
 
 Integration (the seed's iv.12–iv.16, corrected)
@@ -42,7 +42,7 @@ Energy at ``t_n``: translational and rotational kinetic energy ``½ m v_{n−½}
 (the leapfrog's conserved "shadow" kinetic energy — exact for a linear spring), gravity
 ``−(m − ρ_f V) g·x_n`` on unwrapped positions, elastic energy of the normal and tangential
 (and rolling) springs, and the cumulative work of dashpots, friction sliding, mass and
-local damping and the fluid drag.
+local damping, the fluid drag and the external forces.
 
 The work of a force over ``[t_{n−1}, t_n]`` is the trapezoid
 ``½ (F_{n−1} + F_n)·v_{n−½} dt``. Its two halves are summed over the particles when they
@@ -88,7 +88,9 @@ E_AC, E_AM, E_AL, E_AF = 14, 15, 16, 17
 # the dashpot and friction estimates of the last step (they split the dissipation of the
 # next step when that one has no dissipative contact left: a contact that just opened)
 E_SD, E_SF = 18, 19
-E_FIELDS = 20
+# external forces: the carried second half of their work, and their cumulative work
+E_AX, E_WEXT = 20, 21
+E_FIELDS = 24
 CHUNK = 256  # particles per parallel task (amortises the call of the row kernel)
 NBUF = 6  # force buffer columns: force, torque
 SCHUNK = 256  # particles per fused pair-and-update chunk of the serial path
@@ -101,7 +103,8 @@ R_EN, R_ET, R_DD, R_DF = 4, 5, 6, 7  # wall contacts
 R_BC, R_BM, R_BL, R_BF = 8, 9, 10, 11  # first halves of the works (this step's forces)
 R_AC, R_AM, R_AL, R_AF = 12, 13, 14, 15  # second halves (carried to the next step)
 R_PGNEXT, R_FAR, R_BAD = 16, 17, 18
-NRU = 19
+R_BX, R_AX = 19, 20  # the two halves of the external forces' work
+NRU = 21
 
 # status codes
 OK, NONFINITE, OVERLAP, ENERGY = 0, 1, 2, 3
@@ -384,6 +387,7 @@ def _update_rows(
     image,
     xb,
     ufl,
+    fext,
     pbuf,
     wtype,
     wip,
@@ -423,6 +427,7 @@ def _update_rows(
     mu_f = fpar[14]
     olim = fpar[15]
     fluid = ipar[4] != 0
+    external = ipar[14] != 0
     c1 = 1.0 - 0.5 * am * dt
     c2 = 1.0 / (1.0 + 0.5 * am * dt)
     hdt = 0.5 * dt
@@ -451,6 +456,8 @@ def _update_rows(
     a_m = 0.0
     a_l = 0.0
     af = 0.0
+    bx = 0.0
+    ax_ = 0.0
     nfar = 0
     nbad = 0
     nbc = np.uint64(NBUF)
@@ -657,6 +664,10 @@ def _update_rows(
             fx += dfx
             fy += dfy
             fz += dfz
+        if external:
+            fx += fext[i, 0]
+            fy += fext[i, 1]
+            fz += fext[i, 2]
         lfx = 0.0
         lfy = 0.0
         lfz = 0.0
@@ -724,6 +735,9 @@ def _update_rows(
         if fluid:
             bf += hdt * (dfx * vx0 + dfy * vy0 + dfz * vz0)
             af += hdt * (dfx * vx1 + dfy * vy1 + dfz * vz1)
+        if external:
+            bx += hdt * (fext[i, 0] * vx0 + fext[i, 1] * vy0 + fext[i, 2] * vz0)
+            ax_ += hdt * (fext[i, 0] * vx1 + fext[i, 1] * vy1 + fext[i, 2] * vz1)
         x[i, 0] += vx1 * dt
         x[i, 1] += vy1 * dt
         x[i, 2] += vz1 * dt
@@ -755,6 +769,8 @@ def _update_rows(
     red[R_AM] = a_m
     red[R_AL] = a_l
     red[R_AF] = af
+    red[R_BX] = bx
+    red[R_AX] = ax_
     red[R_PGNEXT] = pg_next
     red[R_FAR] = nfar
     red[R_BAD] = nbad
@@ -774,6 +790,7 @@ def particle_update(
     image,
     xb,
     ufl,
+    fext,
     pbuf,
     wtype,
     wip,
@@ -824,6 +841,7 @@ def particle_update(
             image,
             xb,
             ufl,
+            fext,
             pbuf,
             wtype,
             wip,
@@ -953,6 +971,7 @@ def advance(
     image,
     xb,
     ufl,
+    fext,
     order,
     ptr,
     nbr,
@@ -993,7 +1012,7 @@ def advance(
     (per-thread force buffers), 11 renumber the particles in cell order at rebuilds,
     12 renumbering count (kept by the caller), 13 steps of the caller's chunk already
     taken before this call (the time stamp of the energies is ``fpar[19] + (ipar[13] +
-    it) dt``).
+    it) dt``), 14 add the external forces ``fext``.
     ``fpar``: 0 dt, 1–3 gravity, 4 mass damping
     α, 5 local damping, 6 skin, 7–9 box origin, 10–12 box lengths, 13 fluid density,
     14 fluid viscosity, 15 overlap limit (fraction of the radius), 16 energy growth limit,
@@ -1120,6 +1139,7 @@ def advance(
                 image,
                 xb,
                 ufl,
+                fext,
                 pbuf,
                 wtype,
                 wip,
@@ -1189,6 +1209,7 @@ def advance(
                     image,
                     xb,
                     ufl,
+                    fext,
                     pbuf,
                     wtype,
                     wip,
@@ -1250,15 +1271,18 @@ def advance(
         w_m = 0.0
         w_l = 0.0
         w_f = 0.0
+        w_x = 0.0
         if ipar[9] != 0:
             w_c = ebuf[E_AC] + tot[R_BC]
             w_m = ebuf[E_AM] + tot[R_BM]
             w_l = ebuf[E_AL] + tot[R_BL]
             w_f = ebuf[E_AF] + tot[R_BF]
+            w_x = ebuf[E_AX] + tot[R_BX]
         ebuf[E_AC] = tot[R_AC]
         ebuf[E_AM] = tot[R_AM]
         ebuf[E_AL] = tot[R_AL]
         ebuf[E_AF] = tot[R_AF]
+        ebuf[E_AX] = tot[R_AX]
         ipar[7] += 1
         ebuf[E_KT] = tot[R_KT]
         ebuf[E_KR] = tot[R_KR]
@@ -1294,6 +1318,7 @@ def advance(
         ebuf[E_DMASS] += -w_m
         ebuf[E_DLOCAL] += -w_l
         ebuf[E_WFLUID] += w_f
+        ebuf[E_WEXT] += w_x
         ebuf[E_TIME] = fpar[19] + (ipar[13] + it) * dt  # time of this force evaluation
         ebuf[E_POS] = tot[R_KPOS] + el_new
         # blow-up checks
@@ -1330,7 +1355,13 @@ def advance(
             return ptr, nbr, psh, ht, hr, pst, noperm
         # energy available: initial kinetic + elastic, gravity released up to x_{n+1}
         pg_next = tot[R_PGNEXT] + pg_img
-        avail = fpar[17] + max(0.0, fpar[18] - pg_next) + abs(ebuf[E_WFLUID]) + fpar[20]
+        avail = (
+            fpar[17]
+            + max(0.0, fpar[18] - pg_next)
+            + abs(ebuf[E_WFLUID])
+            + abs(ebuf[E_WEXT])
+            + fpar[20]
+        )
         if ebuf[E_POS] > fpar[16] * avail + 1e-300 and fpar[16] > 0.0:
             who = 0
             big = -1.0

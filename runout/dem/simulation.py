@@ -23,6 +23,7 @@ from runout.dem.engine import (
     E_KT,
     E_PG,
     E_TIME,
+    E_WEXT,
     E_WFLUID,
 )
 from runout.dem.errors import InstabilityError
@@ -53,8 +54,9 @@ ENERGY_PARTS = (
     "dissipated_mass_damping",
     "dissipated_local_damping",
     "fluid_work",
+    "external_work",
 )
-_EIDX = (E_KT, E_KR, E_PG, E_EN, E_ET, E_DDASH, E_DFRIC, E_DMASS, E_DLOCAL, E_WFLUID)
+_EIDX = (E_KT, E_KR, E_PG, E_EN, E_ET, E_DDASH, E_DFRIC, E_DMASS, E_DLOCAL, E_WFLUID, E_WEXT)
 
 
 def _as_ids(ids) -> np.ndarray:
@@ -192,7 +194,7 @@ class Simulation:
             gravity = (0.0, -9.81) if dim == 2 else (0.0, 0.0, -9.81)
         self._gravity = self._to3(gravity, "gravity")
         self._fpar = np.zeros(24)
-        self._ipar = np.zeros(14, dtype=np.int64)
+        self._ipar = np.zeros(16, dtype=np.int64)
         self._fpar[1:4] = self._gravity
         if not (math.isfinite(mass_damping) and mass_damping >= 0):
             raise ValueError(f"mass_damping must be >= 0, got {mass_damping!r}")
@@ -748,6 +750,23 @@ class Simulation:
         self._p.w[self._p.fixed] = 0.0
 
     @property
+    def external_forces(self) -> np.ndarray:
+        """External forces on the particles, (N, dim) (N), row-aligned with :attr:`particle_ids`.
+
+        Added to each particle's force at every step until changed (e.g. the drag or the
+        pressure of a continuum around it); zero for new particles, dropped with removed
+        ones, ignored for fixed ones. Their work enters :meth:`energy` as
+        ``external_work``. A copy: assign the whole array to change it.
+        """
+        return self._by_id(self._p.fext)[:, self._axes]
+
+    @external_forces.setter
+    def external_forces(self, value):
+        f = _as_points(value, self.n_particles, self.dim, "external force")
+        self._p.fext[np.ix_(self._rank, self._axes)] = f
+        self._ipar[14] = int(bool(np.any(self._p.fext != 0.0)))
+
+    @property
     def radii(self) -> np.ndarray:
         """Particle radii, (N,)."""
         return self._by_id(self._p.rad)
@@ -1031,7 +1050,7 @@ class Simulation:
         if not cumulative:
             for name in ENERGY_PARTS[5:]:
                 d[name] = 0.0
-        d["total"] = sum(d[k] for k in ENERGY_PARTS[:9]) - d["fluid_work"]
+        d["total"] = sum(d[k] for k in ENERGY_PARTS[:9]) - d["fluid_work"] - d["external_work"]
         d["dissipated_contacts_direct"] = float(ebuf[E_DEST]) if cumulative else 0.0
         d["time"] = float(ebuf[E_TIME])
         return d
@@ -1147,8 +1166,9 @@ class Simulation:
         elastic_normal, elastic_tangential (tangential and rolling springs),
         dissipated_dashpot, dissipated_friction, dissipated_mass_damping,
         dissipated_local_damping (cumulative since the start), fluid_work (work done by the
-        fluid drag, cumulative), total (all of these, minus the fluid work), time, and
-        dissipated_contacts_direct.
+        fluid drag, cumulative), external_work (work done by :attr:`external_forces`,
+        cumulative, trapezoidal like the contact work), total (all of these, minus the
+        fluid and external work), time, and dissipated_contacts_direct.
 
         The contact dissipation is measured as the work the contact forces did on the
         particles (trapezoidal over each step, which with the kinetic energy
@@ -1171,7 +1191,8 @@ class Simulation:
         """Residual of the energy balance: ``total(t) − total(0)``.
 
         With ``relative``, divided by the largest of the initial total energy magnitude,
-        kinetic + elastic energy, and the energies dissipated or released since.
+        kinetic + elastic energy, the energies dissipated or released since and the
+        magnitude of the external work.
         """
         if self._e0 is None or self.n_steps == 0:
             return 0.0
@@ -1188,6 +1209,7 @@ class Simulation:
             ),
             abs(e["gravitational"] - self._e0["gravitational"]),
             sum(e[k] for k in ENERGY_PARTS[5:9]),
+            abs(e["external_work"]),
             1e-300,
         )
         return res / scale

@@ -48,6 +48,7 @@ FIELDS: tuple[Field, ...] = (
     Field("image", np.int64, (3,), kernel=True),  # periodic crossings
     Field("xb", np.float64, (3,), kernel=True),  # position at the last neighbour-list build
     Field("ufl", np.float64, (3,), kernel=True),  # fluid velocity at the particle
+    Field("fext", np.float64, (3,), kernel=True),  # external force (N)
     Field("order", np.int64, (), kernel=True),  # particle id
     # wall-contact histories (tangential spring, rolling angle, normal) per slot
     Field("wht", np.float64, (SLOTS, 3)),
