@@ -998,6 +998,7 @@ def advance(
     ebuf,
     wimp,
     winst,
+    wpeak,
     wcount,
     wfn,
     bad,
@@ -1020,6 +1021,10 @@ def advance(
     energy of the particles moving with the fluid.
     ``order[i]``: the particle id of row ``i``. ``renum``: the new row of every old row
     when the caller renumbered the particles since the last list was built (empty: none).
+
+    ``wimp``, ``winst``: impulse (cumulative) and force of the particles on every wall at
+    the last step; ``wpeak[wall, c]``: the largest force magnitude on the wall since
+    column ``c`` was last reset by the caller.
 
     On a blow-up ``status`` gets ``(code, step, particle, other particle)`` and the run
     stops after that step. When spatial sorting finds the particles out of cell order at a
@@ -1265,6 +1270,11 @@ def advance(
             wimp[wi, 0] -= sx * dt
             wimp[wi, 1] -= sy * dt
             wimp[wi, 2] -= sz * dt
+            # the largest force magnitude so far (one column per reader, reset apart)
+            mag = math.sqrt(sx * sx + sy * sy + sz * sz)
+            for c in range(wpeak.shape[1]):
+                if mag > wpeak[wi, c]:
+                    wpeak[wi, c] = mag
         # works over the last step [t_{n−1}, t_n]: the carried second halves plus this
         # step's first halves (none before the first step)
         w_c = 0.0

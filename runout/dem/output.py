@@ -17,6 +17,11 @@ _ATTRS = {
     "coordination_number": {"units": "1", "long_name": "number of contacts of the particle"},
     "mean_normal_force": {"units": "N", "long_name": "mean normal contact force on the particle"},
     "wall_force": {"units": "N", "long_name": "force of the particles on the wall at the snapshot"},
+    "wall_force_peak": {
+        "units": "N",
+        "long_name": "largest magnitude of the force of the particles on the wall over the "
+        "interval before the snapshot",
+    },
     "wall_mean_force": {
         "units": "N",
         "long_name": "force of the particles on the wall, mean over the interval before the "
@@ -128,6 +133,11 @@ def records_to_dataset(sim, layout: str = "auto"):
             wm[:k, t] = r["wall_mean_force"]
         data["wall_force"] = (("wall", t_dim, "wall_axis"), wf)
         data["wall_mean_force"] = (("wall", t_dim, "wall_axis"), wm)
+        if all("wall_force_peak" in r for r in recs):
+            wp = np.full((nw, nt), np.nan)
+            for t, r in enumerate(recs):
+                wp[: r["wall_force_peak"].shape[0], t] = r["wall_force_peak"]
+            data["wall_force_peak"] = (("wall", t_dim), wp)
     ds = xr.Dataset(
         {k: (v[0], v[1], dict(_ATTRS[k])) for k, v in data.items()},
         coords={**coords, "axis": ("axis", axes)},

@@ -357,6 +357,10 @@ class Simulation:
             else np.vstack([self._wimp, np.zeros((nw - self._wimp.shape[0], 3))])
         )
         self._winst = np.zeros((nw, 3))
+        # the largest |force| on every wall since wall_force_peaks() (column 0) and since the
+        # last record (column 1) reset them
+        old = getattr(self, "_wpeak", np.zeros((0, 2)))
+        self._wpeak = np.vstack([old, np.zeros((nw - old.shape[0], 2))])
         self._wimp_last = self._wimp.copy()
         self._t_last_record = self.time if hasattr(self, "time") else 0.0
 
@@ -796,6 +800,21 @@ class Simulation:
         """Force of the particles on each wall at the last step, (n_walls, dim) (N)."""
         return self._winst[:, self._axes].copy()
 
+    def wall_force_peaks(self, reset: bool = True) -> np.ndarray:
+        """The largest force magnitude on each wall since the last call, (n_walls,) (N).
+
+        The magnitude ``|F|`` of the force of the particles on the wall (as
+        :attr:`wall_forces`) is checked at every step; this returns the largest one since
+        the previous call with ``reset`` (or since the start, or since the wall was
+        added), and with ``reset`` starts the next interval. Records keep their own
+        per-interval peaks (``wall_force_peak`` in :meth:`results`), independent of these
+        calls.
+        """
+        out = self._wpeak[:, 0].copy()
+        if reset:
+            self._wpeak[:, 0] = 0.0
+        return out
+
     @property
     def wall_impulses(self) -> np.ndarray:
         """Time integral of the force on each wall since the start, (n_walls, dim) (N s)."""
@@ -976,6 +995,7 @@ class Simulation:
             ebuf,
             np.zeros_like(self._wimp),
             np.zeros_like(self._winst),
+            np.zeros_like(self._wpeak),
             np.zeros(4, dtype=np.int64),
         )
         return self._energy_dict(ebuf, cumulative=False)
@@ -984,7 +1004,7 @@ class Simulation:
         """The per-pair arrays of the half list (CSR), in the internal numbering."""
         return (self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst)
 
-    def _run_kernel(self, nsteps, p, pairs, fpar, ipar, ebuf, wimp, winst, status):
+    def _run_kernel(self, nsteps, p, pairs, fpar, ipar, ebuf, wimp, winst, wpeak, status):
         """:func:`engine.advance` for ``nsteps`` steps of the state ``p``.
 
         Applies the renumberings the kernel asks for (:meth:`ParticleState.permute`) and
@@ -1006,6 +1026,7 @@ class Simulation:
                 ebuf,
                 wimp,
                 winst,
+                wpeak,
                 p.wcount,
                 p.wfn,
                 p.bad,
@@ -1082,6 +1103,7 @@ class Simulation:
                 self._ebuf,
                 self._wimp,
                 self._winst,
+                self._wpeak,
                 self._status,
             )
             self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst = pairs
@@ -1276,6 +1298,8 @@ class Simulation:
         span = self.time - self._t_last_record
         imp = self._wimp - self._wimp_last
         mean_force = imp / span if span > 0 else self._winst.copy()
+        peak = self._wpeak[:, 1].copy() if span > 0 else np.linalg.norm(self._winst, axis=1)
+        self._wpeak[:, 1] = 0.0
         self._wimp_last = self._wimp.copy()
         self._t_last_record = self.time
         n = self.n_particles
@@ -1300,6 +1324,7 @@ class Simulation:
                 "mean_normal_force": mfn,
                 "wall_force": self._winst[:, self._axes].copy(),
                 "wall_mean_force": mean_force[:, self._axes].copy(),
+                "wall_force_peak": peak,
                 "energy": e,
                 "n": n,
                 "ids": self.particle_ids,

@@ -232,3 +232,47 @@ def test_finite_plane_has_edges():
     outside.run(0.5)
     assert inside.positions[0, 2] > 0.0  # caught
     assert outside.positions[0, 2] < -0.5  # fell past the edge
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_wall_force_peaks_are_the_largest_per_step_force(dim):
+    """A ball bouncing on a plane: the peak is the largest per-step force magnitude seen
+    stepping one step at a time, per interval between calls (reset), and per record."""
+    mat = LinearSpringDashpot.from_restitution(2e5, 0.5, friction=0.5)
+    sim = Simulation(dim=dim, dt_fraction=0.2)
+    z = (0.0,) * (dim - 1)
+    sim.add_particles(
+        [(0.5, *z[1:], 0.3)], 0.05, density=2650.0, velocities=[(0.5, *z[1:], 0.0)], material=mat
+    )
+    sim.add_wall(Plane(point=(0.0,) * dim, normal=(*z, 1.0)), material=mat)
+    sim.add_wall(
+        Plane(point=(-1.0, *z[1:], 0.0), normal=(1.0, *z[1:], 0.0)), material=mat
+    )  # untouched
+    sim.record()
+    mags = []
+    peaks = []
+    for k in range(900):
+        sim.step(1)
+        f = sim.wall_forces
+        mags.append([math.sqrt(sum(c * c for c in row)) for row in f])
+        if k in (299, 899):
+            peaks.append(sim.wall_force_peaks())
+            sim.record()
+    mags = np.array(mags)
+    assert mags[:300, 0].max() > 10.0 * sim.masses[0] * 9.81  # it did hit the plane
+    np.testing.assert_array_equal(peaks[0], mags[:300].max(axis=0))
+    np.testing.assert_array_equal(peaks[1], mags[300:].max(axis=0))
+    assert peaks[1][0] < peaks[0][0]  # the later bounces are gentler
+    assert peaks[0][1] == 0.0
+    # without reset the peak keeps growing from where it was; after a reset it starts at 0
+    assert np.all(sim.wall_force_peaks(reset=False) == 0.0)
+    sim.step(50)
+    p1 = sim.wall_force_peaks(reset=False)
+    sim.step(50)
+    p2 = sim.wall_force_peaks(reset=False)
+    assert np.all(p2 >= p1)
+    # the records keep their own per-interval peaks
+    ds = sim.results()
+    np.testing.assert_array_equal(ds["wall_force_peak"].isel(time=1).values, peaks[0])
+    np.testing.assert_array_equal(ds["wall_force_peak"].isel(time=2).values, peaks[1])
+    assert ds["wall_force_peak"].dims == ("wall", "time")
