@@ -90,7 +90,13 @@ E_AC, E_AM, E_AL, E_AF = 14, 15, 16, 17
 E_SD, E_SF = 18, 19
 # external forces: the carried second half of their work, and their cumulative work
 E_AX, E_WEXT = 20, 21
-E_FIELDS = 24
+# open system: energy brought in by added and carried out by removed particles (booked by
+# the caller), and the dashpot and friction fractions the last step's dissipation was split
+# by (0, 0: none booked)
+E_ADDED, E_REMOVED, E_UD, E_UF = 22, 23, 24, 25
+# work the change of the time step does (booked by the caller)
+E_WDT = 26
+E_FIELDS = 28
 CHUNK = 256  # particles per parallel task (amortises the call of the row kernel)
 NBUF = 6  # force buffer columns: force, torque
 SCHUNK = 256  # particles per fused pair-and-update chunk of the serial path
@@ -105,6 +111,15 @@ R_AC, R_AM, R_AL, R_AF = 12, 13, 14, 15  # second halves (carried to the next st
 R_PGNEXT, R_FAR, R_BAD = 16, 17, 18
 R_BX, R_AX = 19, 20  # the two halves of the external forces' work
 NRU = 21
+
+# per-particle shares of the energy sums at the last step of a call (``pe`` columns): the
+# shadow kinetic energies, the gravitational energy (periodic images included), the elastic
+# energy of the wall contacts, and the first (B) and second (A) halves of the works of the
+# contact, mass-damping, local-damping, fluid and external forces
+PE_KT, PE_KR, PE_PG, PE_EWN, PE_EWT = 0, 1, 2, 3, 4
+PE_BC, PE_BM, PE_BL, PE_BF, PE_BX = 5, 6, 7, 8, 9
+PE_AC, PE_AM, PE_AL, PE_AF, PE_AX = 10, 11, 12, 13, 14
+NPE = 15
 
 # status codes
 OK, NONFINITE, OVERLAP, ENERGY = 0, 1, 2, 3
@@ -372,6 +387,84 @@ def pair_forces(
 
 
 @njit(cache=True, error_model="numpy")
+def _store_shares(
+    row,
+    mi,
+    ii,
+    mg,
+    xi,
+    imi,
+    vx0,
+    vy0,
+    vz0,
+    vx1,
+    vy1,
+    vz1,
+    wx0,
+    wy0,
+    wz0,
+    wx1,
+    wy1,
+    wz1,
+    cfx,
+    cfy,
+    cfz,
+    ctx,
+    cty,
+    ctz,
+    dfx,
+    dfy,
+    dfz,
+    lfx,
+    lfy,
+    lfz,
+    ltx,
+    lty,
+    ltz,
+    fe,
+    ewn,
+    ewt,
+    fpar,
+    ipar,
+):
+    """One particle's shares of the energy sums of :func:`_update_rows` (the same terms).
+
+    ``row``: its ``pe`` row; ``xi``, ``imi``: its position (before the drift) and periodic
+    image; the velocities before (0) and after (1) the kick; the contact, drag and local
+    damping forces and torques; ``fe`` its external force.
+    """
+    dt = fpar[0]
+    hdt = 0.5 * dt
+    am = fpar[4]
+    gx, gy, gz = fpar[1], fpar[2], fpar[3]
+    row[PE_KT] = 0.5 * mi * (vx0 * vx1 + vy0 * vy1 + vz0 * vz1)
+    row[PE_KR] = 0.5 * ii * (wx0 * wx1 + wy0 * wy1 + wz0 * wz1)
+    pg = -mg * (gx * xi[0] + gy * xi[1] + gz * xi[2])
+    for a in range(3):
+        if ipar[a] != 0:
+            pg -= mg * fpar[1 + a] * imi[a] * fpar[10 + a]
+    row[PE_PG] = pg
+    row[PE_EWN] = ewn
+    row[PE_EWT] = ewt
+    row[PE_BC] = hdt * (cfx * vx0 + cfy * vy0 + cfz * vz0 + ctx * wx0 + cty * wy0 + ctz * wz0)
+    row[PE_AC] = hdt * (cfx * vx1 + cfy * vy1 + cfz * vz1 + ctx * wx1 + cty * wy1 + ctz * wz1)
+    fmx = -am * mi * 0.5 * (vx0 + vx1)
+    fmy = -am * mi * 0.5 * (vy0 + vy1)
+    fmz = -am * mi * 0.5 * (vz0 + vz1)
+    tmx = -am * ii * 0.5 * (wx0 + wx1)
+    tmy = -am * ii * 0.5 * (wy0 + wy1)
+    tmz = -am * ii * 0.5 * (wz0 + wz1)
+    row[PE_BM] = hdt * (fmx * vx0 + fmy * vy0 + fmz * vz0 + tmx * wx0 + tmy * wy0 + tmz * wz0)
+    row[PE_AM] = hdt * (fmx * vx1 + fmy * vy1 + fmz * vz1 + tmx * wx1 + tmy * wy1 + tmz * wz1)
+    row[PE_BL] = hdt * (lfx * vx0 + lfy * vy0 + lfz * vz0 + ltx * wx0 + lty * wy0 + ltz * wz0)
+    row[PE_AL] = hdt * (lfx * vx1 + lfy * vy1 + lfz * vz1 + ltx * wx1 + lty * wy1 + ltz * wz1)
+    row[PE_BF] = hdt * (dfx * vx0 + dfy * vy0 + dfz * vz0)
+    row[PE_AF] = hdt * (dfx * vx1 + dfy * vy1 + dfz * vz1)
+    row[PE_BX] = hdt * (fe[0] * vx0 + fe[1] * vy0 + fe[2] * vz0)
+    row[PE_AX] = hdt * (fe[0] * vx1 + fe[1] * vy1 + fe[2] * vz1)
+
+
+@njit(cache=True, error_model="numpy")
 def _update_rows(
     i0,
     i1,
@@ -388,6 +481,7 @@ def _update_rows(
     xb,
     ufl,
     fext,
+    pe,
     pbuf,
     wtype,
     wip,
@@ -409,12 +503,14 @@ def _update_rows(
     bad,
     red,
     wred,
+    store,
 ):
     """Gather, walls, body forces, damping and integration of particles ``i0 <= i < i1``.
 
     The chunk's sums go to ``red[0:NRU]`` and its wall forces to ``wred[wall]`` (see
     :func:`particle_update`); ``wcount[i]``, ``wfn[i]``: number of wall contacts of
-    particle ``i`` and the sum of their ``|F_n|``.
+    particle ``i`` and the sum of their ``|F_n|``. With ``store``, every particle's share
+    of the energy sums goes to ``pe[i]`` (``PE_*`` columns), for the open-system ledger.
     """
     nw = wtype.shape[0]
     nt = pbuf.shape[0]
@@ -473,6 +569,8 @@ def _update_rows(
         tz = 0.0
         cnt = 0
         sfn = 0.0
+        ewn = 0.0  # elastic energy of this particle's wall contacts
+        ewt = 0.0
         # gather this particle's contact forces from the per-thread buffers, and clear them
         for t in range(np.uint64(nt)):
             fx += pbuf[t, i, 0]
@@ -487,6 +585,9 @@ def _update_rows(
             if nw > 0:
                 wcount[i] = 0
                 wfn[i] = 0.0
+            if store:
+                for c in range(NPE):
+                    pe[i, c] = 0.0
             continue
         code = OK
         ri = rad[i]
@@ -621,6 +722,8 @@ def _update_rows(
                 wred[wi, 2] += cfz
                 e_n += en
                 e_t += et
+                ewn += en
+                ewt += et
                 d_dash += dd
                 d_fric += df
                 cnt += 1
@@ -738,6 +841,47 @@ def _update_rows(
         if external:
             bx += hdt * (fext[i, 0] * vx0 + fext[i, 1] * vy0 + fext[i, 2] * vz0)
             ax_ += hdt * (fext[i, 0] * vx1 + fext[i, 1] * vy1 + fext[i, 2] * vz1)
+        if store:
+            _store_shares(
+                pe[i],
+                mi,
+                ii,
+                mg,
+                x[i],
+                image[i],
+                vx0,
+                vy0,
+                vz0,
+                vx1,
+                vy1,
+                vz1,
+                wx0,
+                wy0,
+                wz0,
+                wx1,
+                wy1,
+                wz1,
+                cfx,
+                cfy,
+                cfz,
+                ctx,
+                cty,
+                ctz,
+                dfx,
+                dfy,
+                dfz,
+                lfx,
+                lfy,
+                lfz,
+                ltx,
+                lty,
+                ltz,
+                fext[i],
+                ewn,
+                ewt,
+                fpar,
+                ipar,
+            )
         x[i, 0] += vx1 * dt
         x[i, 1] += vy1 * dt
         x[i, 2] += vz1 * dt
@@ -791,6 +935,7 @@ def particle_update(
     xb,
     ufl,
     fext,
+    pe,
     pbuf,
     wtype,
     wip,
@@ -812,6 +957,7 @@ def particle_update(
     bad,
     red,
     wred,
+    store,
 ):
     """Gather, walls, body forces, damping and integration of every particle (parallel).
 
@@ -842,6 +988,7 @@ def particle_update(
             xb,
             ufl,
             fext,
+            pe,
             pbuf,
             wtype,
             wip,
@@ -863,6 +1010,7 @@ def particle_update(
             bad,
             red[c],
             wred[c],
+            store,
         )
 
 
@@ -972,6 +1120,7 @@ def advance(
     xb,
     ufl,
     fext,
+    pe,
     order,
     ptr,
     nbr,
@@ -1077,6 +1226,7 @@ def advance(
                 flags[0] = True
     rolling = flags[0]
     for it in range(nsteps):
+        store = it == nsteps - 1  # per-particle energy shares at the last step
         if ipar[5] != 0:
             nptr, nnbr, npsh, nht, nhr, npst, perm = _rebuild(
                 x,
@@ -1145,6 +1295,7 @@ def advance(
                 xb,
                 ufl,
                 fext,
+                pe,
                 pbuf,
                 wtype,
                 wip,
@@ -1166,6 +1317,7 @@ def advance(
                 bad,
                 redu,
                 wred,
+                store,
             )
         elif n > 0:
             # serial: rows of the half list and particle updates fused chunk by chunk —
@@ -1215,6 +1367,7 @@ def advance(
                     xb,
                     ufl,
                     fext,
+                    pe,
                     pbuf,
                     wtype,
                     wip,
@@ -1236,6 +1389,7 @@ def advance(
                     bad,
                     redu[ch],
                     wred[ch],
+                    store,
                 )
         # the chunks' sums, in chunk order (deterministic)
         e_n = 0.0
@@ -1315,7 +1469,11 @@ def advance(
             sp_dash = ebuf[E_SD]
             sp_fric = ebuf[E_SF]
         sp = sp_dash + sp_fric
+        ebuf[E_UD] = 0.0
+        ebuf[E_UF] = 0.0
         if sp > 0.0:
+            ebuf[E_UD] = sp_dash / sp
+            ebuf[E_UF] = sp_fric / sp
             ebuf[E_DDASH] += d_contact * sp_dash / sp
             ebuf[E_DFRIC] += d_contact * sp_fric / sp
         # (no dissipative contact at either end of the step: what is left is integration

@@ -11,6 +11,12 @@ import numpy as np
 
 from runout.dem import engine
 from runout.dem.engine import (
+    E_AC,
+    E_ADDED,
+    E_AF,
+    E_AL,
+    E_AM,
+    E_AX,
     E_DDASH,
     E_DEST,
     E_DFRIC,
@@ -22,13 +28,33 @@ from runout.dem.engine import (
     E_KR,
     E_KT,
     E_PG,
+    E_REMOVED,
     E_TIME,
+    E_UD,
+    E_UF,
+    E_WDT,
     E_WEXT,
     E_WFLUID,
+    PE_AC,
+    PE_AF,
+    PE_AL,
+    PE_AM,
+    PE_AX,
+    PE_BC,
+    PE_BF,
+    PE_BL,
+    PE_BM,
+    PE_BX,
+    PE_EWN,
+    PE_EWT,
+    PE_KR,
+    PE_KT,
+    PE_PG,
 )
 from runout.dem.errors import InstabilityError
 from runout.dem.fluid import Fluid
 from runout.dem.materials import (
+    LAW_LINEAR,
     NPARAM,
     HertzMindlin,
     LinearSpringDashpot,
@@ -55,8 +81,39 @@ ENERGY_PARTS = (
     "dissipated_local_damping",
     "fluid_work",
     "external_work",
+    "energy_added",
+    "energy_removed",
+    "time_step_work",
 )
-_EIDX = (E_KT, E_KR, E_PG, E_EN, E_ET, E_DDASH, E_DFRIC, E_DMASS, E_DLOCAL, E_WFLUID, E_WEXT)
+_EIDX = (
+    E_KT,
+    E_KR,
+    E_PG,
+    E_EN,
+    E_ET,
+    E_DDASH,
+    E_DFRIC,
+    E_DMASS,
+    E_DLOCAL,
+    E_WFLUID,
+    E_WEXT,
+    E_ADDED,
+    E_REMOVED,
+    E_WDT,
+)
+
+
+def _ledger_total(d: dict) -> float:
+    """The conserved total of an energy dict: stock and dissipated energy, minus the work
+    done on the particles from outside and the energy added, plus the energy removed."""
+    return (
+        sum(d[k] for k in ENERGY_PARTS[:9])
+        - d["fluid_work"]
+        - d["external_work"]
+        - d["energy_added"]
+        + d["energy_removed"]
+        - d["time_step_work"]
+    )
 
 
 def _as_ids(ids) -> np.ndarray:
@@ -273,7 +330,8 @@ class Simulation:
         self._wall_mats: list[Material] = []
         self._wall_packs: list = []
         self._ebuf = np.zeros(E_FIELDS)
-        self._e0: float | None = None
+        self._e0: dict | None = None
+        self._dt_last = 0.0  # the time step of the last step
         self._status = np.zeros(4, dtype=np.int64)
         self._records: list[dict] = []
         self._pack_walls()
@@ -537,11 +595,15 @@ class Simulation:
         self._p.wfn[:] = 0.0
         self._p.bad[:] = 0
         self._sync_order()
-        self._ipar[9] = 0
         # pad the neighbour rows of the new particles (no old neighbours)
         self._ptr = np.concatenate([self._ptr, np.full(n, self._ptr[-1])])
         self._ipar[5] = 1
-        self._e0 = None
+        if self._ledger_running():
+            # their entry is booked at their first step (energy()["energy_added"])
+            self._p.fresh[self._p.n - n :] = True
+        else:
+            self._e0 = None
+            self._ipar[9] = 0
         return ids
 
     def add_wall(self, wall: Wall, material: Material) -> int:
@@ -681,11 +743,10 @@ class Simulation:
                 FutureWarning,
                 stacklevel=2,
             )
+        self._book_exits(internal)
         keep = np.ones(p.n, dtype=bool)
         keep[internal] = False
         self._compact(keep)
-        self._ipar[9] = 0
-        self._e0 = None
         return out
 
     def _compact(self, keep: np.ndarray) -> None:
@@ -960,8 +1021,19 @@ class Simulation:
         return dt
 
     def _energy_reference(self):
-        """Energy at the first step, and the references of the blow-up check."""
+        """Energy at the first step, and the references of the blow-up check.
+
+        Mid-run (after :meth:`add_wall`) the balance restarts at the next step: the
+        reference keeps the cumulative parts booked so far, and that step books no work.
+        """
         e = self._probe_energy()
+        if self.n_steps > 0:
+            cum = self._energy_dict(self._ebuf)
+            for k in ENERGY_PARTS[5:]:
+                e[k] = cum[k]
+            e["total"] = _ledger_total(e)
+            self._ipar[9] = 0
+        self._p.fresh[:] = False  # in the reference
         self._e0 = e
         self._fpar[17] = (
             e["kinetic_translational"]
@@ -977,6 +1049,115 @@ class Simulation:
         self._ebuf[E_EN] = e["elastic_normal"]
         self._ebuf[E_ET] = e["elastic_tangential"]
         self._diss0 = self._ebuf.copy()
+
+    # ------------------------------------------------------------- open-system ledger
+    # Particles enter and leave between steps. The kernel keeps every particle's share of
+    # the energy sums of the last step (ParticleState.pe); the pair energies follow from the
+    # overlaps and springs of the pair list. A removed particle takes its kinetic,
+    # gravitational and wall-contact energy, the elastic energy of its pair contacts and its
+    # share of the half-step works carried to the next step out of the ledger
+    # (energy_removed). An added particle enters at its first force evaluation, like the
+    # whole system does at the first step: its kinetic, gravitational and contact energy
+    # then are energy_added, and its first half-step works (which belong to no interval)
+    # are taken back out of that step's dissipation and works.
+    def _ledger_running(self) -> bool:
+        return self._e0 is not None and self.n_steps > 0
+
+    def _pair_elastic(self, on: np.ndarray) -> tuple[float, float]:
+        """Elastic normal and tangential (and rolling) energy of the pairs ``on`` (a mask
+        over the pair list) in contact at the last force evaluation."""
+        p = self._p
+        k = np.flatnonzero(on & (self._pst[:, 0] > 0.0))
+        if k.size == 0:
+            return 0.0, 0.0
+        ii = np.repeat(np.arange(p.n), np.diff(self._ptr))[k]
+        jj = self._nbr[k]
+        par = self._pp[p.mat[ii], p.mat[jj]]
+        delta = self._pst[k, 0]
+        rstar = p.rad[ii] * p.rad[jj] / (p.rad[ii] + p.rad[jj])
+        linear = par[:, 0] == LAW_LINEAR
+        sq = np.sqrt(rstar * delta)
+        fn_el = np.where(linear, par[:, 1] * delta, 4.0 / 3.0 * par[:, 1] * sq * delta)
+        kt = np.where(linear, par[:, 2], 8.0 * par[:, 2] * sq)
+        en = par[:, 13] * fn_el * delta
+        et = 0.5 * kt * (self._ht[k] ** 2).sum(1)
+        kr = par[:, 7] * kt * rstar**2
+        roll = (par[:, 6] > 0.0) & (kr > 0.0)
+        et = et + np.where(roll, 0.5 * kr * (self._hr[k] ** 2).sum(1), 0.0)
+        return float(en.sum()), float(et.sum())
+
+    def _on_pairs(self, mask: np.ndarray) -> np.ndarray:
+        """Pairs of the list with at least one particle in ``mask`` (internal rows)."""
+        ii = np.repeat(np.arange(self._p.n), np.diff(self._ptr))
+        return mask[ii] | mask[self._nbr]
+
+    def _book_exits(self, rows: np.ndarray) -> None:
+        """Book the energy the particles ``rows`` (internal) carry out (before compaction)."""
+        if not self._ledger_running():
+            return
+        p = self._p
+        gone = np.zeros(p.n, dtype=bool)
+        gone[rows] = True
+        gone &= ~p.fresh  # added since the last step: never booked in
+        en, et = self._pair_elastic(self._on_pairs(gone))
+        sh = p.pe[gone].sum(axis=0)
+        eb = self._ebuf
+        eb[E_KT] -= sh[PE_KT]
+        eb[E_KR] -= sh[PE_KR]
+        eb[E_PG] -= sh[PE_PG]
+        eb[E_EN] -= sh[PE_EWN] + en
+        eb[E_ET] -= sh[PE_EWT] + et
+        for e_idx, pe_idx in ((E_AC, PE_AC), (E_AM, PE_AM), (E_AL, PE_AL), (E_AF, PE_AF)):
+            eb[e_idx] -= sh[pe_idx]
+        eb[E_AX] -= sh[PE_AX]
+        eb[E_REMOVED] += sh[PE_KT] + sh[PE_KR] + sh[PE_PG] + sh[PE_EWN] + sh[PE_EWT] + en + et
+        self._fpar[18] -= sh[PE_PG]  # the blow-up check's gravitational reference
+
+    def _book_time_step_change(self, dt: float) -> None:
+        """The time step changes (the default one, as particles come and go).
+
+        The shadow kinetic energy changes by the trapezoid of every force over the step
+        across the change, ``½ (F_n dt_old + F_{n+1} dt_new)·v_{n+½}``, but the
+        gravitational energy by ``m g·v_{n+½} dt_old``: the difference,
+        ``½ Σ (m − ρ_f V) g·v_{n+½} (dt_new − dt_old)``, is work the change does.
+        """
+        p = self._p
+        sel = ~p.fixed & ~p.fresh
+        mg = p.mass[sel] - (self.fluid.density * p.vol[sel] if self.fluid is not None else 0.0)
+        gv = p.v[sel] @ self._gravity
+        self._ebuf[E_WDT] += 0.5 * float(np.sum(mg * gv)) * (dt - self._dt_last)
+
+    def _prime_entries(self) -> None:
+        """Before the first step of added particles: their energy enters the blow-up
+        check's references (the exact entry is booked after the step)."""
+        p = self._p
+        f = p.fresh & ~p.fixed
+        mg = p.mass[f] - (self.fluid.density * p.vol[f] if self.fluid is not None else 0.0)
+        self._fpar[17] += 0.5 * float(np.sum(p.mass[f] * (p.v[f] ** 2).sum(1)))
+        self._fpar[17] += 0.5 * float(np.sum(p.inertia[f] * (p.w[f] ** 2).sum(1)))
+        self._fpar[18] -= float(np.sum(mg * (p.x[f] @ self._gravity)))
+
+    def _book_entries(self) -> None:
+        """After the first step of the added particles: book what they brought in."""
+        p = self._p
+        f = p.fresh
+        en, et = self._pair_elastic(self._on_pairs(f))
+        sh = p.pe[f].sum(axis=0)
+        eb = self._ebuf
+        e_new = sh[PE_EWN] + sh[PE_EWT] + en + et  # elastic energy of their contacts
+        eb[E_ADDED] += sh[PE_KT] + sh[PE_KR] + sh[PE_PG] + e_new
+        # that step booked their first half-step contact work and counted the elastic
+        # energy of their contacts as a change: both were brought in, not dissipated
+        if eb[E_UD] + eb[E_UF] > 0.0:
+            corr = sh[PE_BC] + e_new
+            eb[E_DDASH] += corr * eb[E_UD]
+            eb[E_DFRIC] += corr * eb[E_UF]
+        eb[E_DMASS] += sh[PE_BM]
+        eb[E_DLOCAL] += sh[PE_BL]
+        eb[E_WFLUID] -= sh[PE_BF]
+        eb[E_WEXT] -= sh[PE_BX]
+        self._fpar[17] += e_new
+        p.fresh[:] = False
 
     def _probe_energy(self) -> dict:
         """Energy at the current time from one trial step on a copy of the state."""
@@ -1004,19 +1185,20 @@ class Simulation:
         """The per-pair arrays of the half list (CSR), in the internal numbering."""
         return (self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst)
 
-    def _run_kernel(self, nsteps, p, pairs, fpar, ipar, ebuf, wimp, winst, wpeak, status):
+    def _run_kernel(self, nsteps, p, pairs, fpar, ipar, ebuf, wimp, winst, wpeak, status, offset=0):
         """:func:`engine.advance` for ``nsteps`` steps of the state ``p``.
 
         Applies the renumberings the kernel asks for (:meth:`ParticleState.permute`) and
         continues; returns the pair arrays. ``status[0]`` is non-zero after a blow-up.
+        ``offset``: steps of the caller's chunk (which started at ``fpar[19]``) taken before.
         """
         start = int(ipar[7])
         renum = np.zeros(0, dtype=np.int64)  # new row of every row of the pair list
         built = int(ipar[6])  # lists built when renum was set
-        ipar[13] = 0
+        ipar[13] = offset
         while True:
             out = engine.advance(
-                nsteps - int(ipar[13]),
+                nsteps - (int(ipar[13]) - offset),
                 *p.kernel_arrays(),
                 *pairs,
                 self._pp,
@@ -1045,7 +1227,7 @@ class Simulation:
             built = int(ipar[6])
             p.permute(perm)
             ipar[12] += 1
-            ipar[13] = int(ipar[7]) - start
+            ipar[13] = offset + int(ipar[7]) - start
             status[0] = 0
 
     def _wall_args(self, p: ParticleState):
@@ -1071,7 +1253,7 @@ class Simulation:
         if not cumulative:
             for name in ENERGY_PARTS[5:]:
                 d[name] = 0.0
-        d["total"] = sum(d[k] for k in ENERGY_PARTS[:9]) - d["fluid_work"] - d["external_work"]
+        d["total"] = _ledger_total(d)
         d["dissipated_contacts_direct"] = float(ebuf[E_DEST]) if cumulative else 0.0
         d["time"] = float(ebuf[E_TIME])
         return d
@@ -1082,6 +1264,9 @@ class Simulation:
         dt = self._prepare()
         if self._e0 is None:
             self._energy_reference()
+        elif self._ledger_running() and dt != self._dt_last:
+            self._book_time_step_change(dt)
+        self._dt_last = dt
         done = 0
         chunk = nsteps
         if self.fluid is not None and callable(self.fluid.velocity):
@@ -1094,29 +1279,42 @@ class Simulation:
                 # the fluid can bring the particles up to its speed: energy it may supply
                 self._fpar[20] = max(self._fpar[20], float(np.sum(self.masses * (u**2).sum(1))))
             self._fpar[19] = self.time
-            pairs = self._run_kernel(
-                m,
-                self._p,
-                self._pairs(),
-                self._fpar,
-                self._ipar,
-                self._ebuf,
-                self._wimp,
-                self._winst,
-                self._wpeak,
-                self._status,
-            )
-            self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst = pairs
-            if self._ipar[12] != self._nsorts:
-                self._sync_order()
-            if self._status[0] != 0:
-                taken = int(self._status[1]) - self._nsteps
-                self._nsteps = int(self._status[1])
-                self.time += taken * dt
-                self._raise_instability()
+            first = 0
+            if self._ledger_running() and self._p.fresh.any():
+                # the first step of added particles on its own: their entry is booked
+                self._prime_entries()
+                self._kernel_chunk(1, 0, dt)
+                self._book_entries()
+                first = 1
+            if m > first:
+                self._kernel_chunk(m - first, first, dt)
             self._nsteps += m
             self.time += m * dt
             done += m
+
+    def _kernel_chunk(self, m: int, offset: int, dt: float) -> None:
+        """``m`` steps of the current chunk, ``offset`` of its steps taken already."""
+        pairs = self._run_kernel(
+            m,
+            self._p,
+            self._pairs(),
+            self._fpar,
+            self._ipar,
+            self._ebuf,
+            self._wimp,
+            self._winst,
+            self._wpeak,
+            self._status,
+            offset,
+        )
+        self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst = pairs
+        if self._ipar[12] != self._nsorts:
+            self._sync_order()
+        if self._status[0] != 0:
+            taken = int(self._status[1]) - self._nsteps
+            self._nsteps = int(self._status[1])
+            self.time += taken * dt
+            self._raise_instability()
 
     def _raise_instability(self):
         code, step, iwho, iother = (int(s) for s in self._status)
@@ -1189,8 +1387,17 @@ class Simulation:
         dissipated_dashpot, dissipated_friction, dissipated_mass_damping,
         dissipated_local_damping (cumulative since the start), fluid_work (work done by the
         fluid drag, cumulative), external_work (work done by :attr:`external_forces`,
-        cumulative, trapezoidal like the contact work), total (all of these, minus the
-        fluid and external work), time, and dissipated_contacts_direct.
+        cumulative, trapezoidal like the contact work), energy_added and energy_removed
+        (cumulative: the kinetic, gravitational and contact elastic energy of particles
+        added after the first step, at their first force evaluation, and of removed
+        particles, at the last force evaluation before their removal — their share of the
+        elastic energy of contacts with others included), time_step_work (what changes of
+        the default time step did: ``½ Σ (m − ρ_f V) g·v (dt_new − dt_old)``, the
+        mismatch of the shadow kinetic and the gravitational energy across the change;
+        zero at a fixed ``dt``), total (the stock and dissipated energies, minus the fluid
+        and external work, the time-step work and the energy added, plus the energy
+        removed: constant up to the integration error), time, and
+        dissipated_contacts_direct.
 
         The contact dissipation is measured as the work the contact forces did on the
         particles (trapezoidal over each step, which with the kinetic energy
@@ -1211,6 +1418,10 @@ class Simulation:
 
     def energy_balance(self, relative: bool = False) -> float:
         """Residual of the energy balance: ``total(t) − total(0)``.
+
+        ``total`` books the energy of particles that were added and removed (see
+        :meth:`energy`), so the balance stays closed while particles come and go. Adding a
+        wall after the first step restarts it (the step after the addition books no work).
 
         With ``relative``, divided by the largest of the initial total energy magnitude,
         kinetic + elastic energy, the energies dissipated or released since and the

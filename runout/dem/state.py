@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from runout.dem.engine import NPE
 from runout.dem.walls import MAX_WALL_CONTACTS
 
 __all__ = ["FIELDS", "KERNEL_FIELDS", "Field", "ParticleState"]
@@ -49,6 +50,7 @@ FIELDS: tuple[Field, ...] = (
     Field("xb", np.float64, (3,), kernel=True),  # position at the last neighbour-list build
     Field("ufl", np.float64, (3,), kernel=True),  # fluid velocity at the particle
     Field("fext", np.float64, (3,), kernel=True),  # external force (N)
+    Field("pe", np.float64, (NPE,), kernel=True),  # energy shares at the last step (PE_*)
     Field("order", np.int64, (), kernel=True),  # particle id
     # wall-contact histories (tangential spring, rolling angle, normal) per slot
     Field("wht", np.float64, (SLOTS, 3)),
@@ -59,6 +61,8 @@ FIELDS: tuple[Field, ...] = (
     Field("wcount", np.int64, ()),  # number of wall contacts
     Field("wfn", np.float64, ()),  # their Σ|F_n|
     Field("bad", np.int64, ()),  # blow-up code
+    # added since the last step while the energy ledger runs: its entry is still to be booked
+    Field("fresh", np.bool_, ()),
 )
 KERNEL_FIELDS: tuple[str, ...] = tuple(f.name for f in FIELDS if f.kernel)
 
