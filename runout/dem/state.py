@@ -25,13 +25,17 @@ class Field:
     """One per-particle array: its name, dtype and the shape of one row.
 
     ``kernel`` marks the fields passed to :func:`runout.dem.engine.advance` as the leading
-    positional arguments, in the order of :data:`FIELDS`.
+    positional arguments, in the order of :data:`FIELDS`. ``renumbered=False`` marks
+    per-step outputs and scratch that the engine overwrites before it reads them again
+    after a renumbering (which happens at the start of a step, inside a kernel call that
+    goes on to that step's end): :meth:`ParticleState.permute` skips them.
     """
 
     name: str
     dtype: type
     shape: tuple[int, ...] = ()
     kernel: bool = False
+    renumbered: bool = True
 
 
 FIELDS: tuple[Field, ...] = (
@@ -47,24 +51,28 @@ FIELDS: tuple[Field, ...] = (
     Field("fixed", np.bool_, (), kernel=True),
     Field("mat", np.int64, (), kernel=True),  # material index
     Field("image", np.int64, (3,), kernel=True),  # periodic crossings
-    Field("xb", np.float64, (3,), kernel=True),  # position at the last neighbour-list build
+    # position at the last neighbour-list build (set by the build that follows a renumbering)
+    Field("xb", np.float64, (3,), kernel=True, renumbered=False),
     Field("ufl", np.float64, (3,), kernel=True),  # fluid velocity at the particle
     Field("fext", np.float64, (3,), kernel=True),  # external force (N)
-    Field("pe", np.float64, (NPE,), kernel=True),  # energy shares at the last step (PE_*)
+    # energy shares at the last step of a kernel call (PE_*)
+    Field("pe", np.float64, (NPE,), kernel=True, renumbered=False),
     Field("order", np.int64, (), kernel=True),  # particle id
     # wall-contact histories (tangential spring, rolling angle, normal) per slot
     Field("wht", np.float64, (SLOTS, 3)),
     Field("whr", np.float64, (SLOTS, 3)),
     Field("whn", np.float64, (SLOTS, 3)),
-    Field("scratch", np.float64, (MAX_WALL_CONTACTS, 4)),  # wall contacts of one step
+    # wall contacts of one step
+    Field("scratch", np.float64, (MAX_WALL_CONTACTS, 4), renumbered=False),
     # outputs of the last step
-    Field("wcount", np.int64, ()),  # number of wall contacts
-    Field("wfn", np.float64, ()),  # their Σ|F_n|
-    Field("bad", np.int64, ()),  # blow-up code
+    Field("wcount", np.int64, (), renumbered=False),  # number of wall contacts
+    Field("wfn", np.float64, (), renumbered=False),  # their Σ|F_n|
+    Field("bad", np.int64, (), renumbered=False),  # blow-up code
     # added since the last step while the energy ledger runs: its entry is still to be booked
     Field("fresh", np.bool_, ()),
 )
 KERNEL_FIELDS: tuple[str, ...] = tuple(f.name for f in FIELDS if f.kernel)
+_RENUMBERED = tuple(f for f in FIELDS if f.renumbered)
 
 
 class ParticleState:
@@ -78,14 +86,25 @@ class ParticleState:
     Notes
     -----
     The arrays are attributes named as in :data:`FIELDS` (``state.x``, ``state.order``,
-    ...). :meth:`append`, :meth:`take` and :meth:`permute` replace them with new arrays, so
-    a caller must not keep a reference across these calls.
+    ...): views of the first :attr:`n` rows of buffers with room to grow, so that
+    :meth:`append` costs O(new rows) (amortised) rather than a copy of everything.
+    :meth:`append`, :meth:`take`, :meth:`permute` and :meth:`set_slots` may replace the
+    buffers: a caller must not keep a view across these calls.
     """
+
+    GROWTH = 1.5  # capacity factor when a buffer is full
 
     def __init__(self, n_slots: int = 0):
         self.n_slots = int(n_slots)
-        for f in FIELDS:
-            setattr(self, f.name, np.zeros((0, *self._shape(f)), dtype=f.dtype))
+        self._n = 0
+        self._cap = 0
+        self._buf = {f.name: np.zeros((0, *self._shape(f)), dtype=f.dtype) for f in FIELDS}
+
+    def __getattr__(self, name):
+        buf = self.__dict__.get("_buf")
+        if buf is not None and name in buf:
+            return buf[name][: self._n]
+        raise AttributeError(name)
 
     def _shape(self, f: Field) -> tuple[int, ...]:
         return tuple(self.n_slots if s == SLOTS else s for s in f.shape)
@@ -93,11 +112,19 @@ class ParticleState:
     @property
     def n(self) -> int:
         """Number of particles."""
-        return self.x.shape[0]
+        return self._n
 
     def kernel_arrays(self) -> tuple[np.ndarray, ...]:
         """The arrays :func:`runout.dem.engine.advance` takes first, in its order."""
-        return tuple(getattr(self, name) for name in KERNEL_FIELDS)
+        return tuple(self._buf[name][: self._n] for name in KERNEL_FIELDS)
+
+    def _reserve(self, cap: int) -> None:
+        """Buffers of ``cap`` rows holding the current ones (new rows zero)."""
+        for f in FIELDS:
+            new = np.empty((cap, *self._shape(f)), dtype=f.dtype)  # rows past n: see append
+            new[: self._n] = self._buf[f.name][: self._n]
+            self._buf[f.name] = new
+        self._cap = cap
 
     def append(self, n_new: int, **values) -> None:
         """Append ``n_new`` particles; fields not given are zero (False for flags).
@@ -111,44 +138,56 @@ class ParticleState:
         unknown = set(values) - names
         if unknown:
             raise ValueError(f"unknown particle fields {sorted(unknown)}")
+        n0 = self._n
+        if n0 + n_new > self._cap:
+            self._reserve(max(n0 + n_new, int(self.GROWTH * self._cap)))
         for f in FIELDS:
-            shape = (n_new, *self._shape(f))
+            rows = self._buf[f.name][n0 : n0 + n_new]
             if f.name in values:
-                new = np.broadcast_to(np.asarray(values[f.name], dtype=f.dtype), shape)
+                rows[...] = np.broadcast_to(
+                    np.asarray(values[f.name], dtype=f.dtype), (n_new, *self._shape(f))
+                )
             else:
-                new = np.zeros(shape, dtype=f.dtype)
-            setattr(self, f.name, np.concatenate([getattr(self, f.name), new]))
+                rows[...] = 0
+        self._n = n0 + n_new
 
-    def take(self, rows: np.ndarray) -> None:
-        """Keep the rows ``rows`` (in that order) of every array."""
+    def take(self, rows: np.ndarray, fields=FIELDS) -> None:
+        """Keep the rows ``rows`` (in that order) of every array (the capacity stays)."""
         rows = np.asarray(rows, dtype=np.int64)
-        for f in FIELDS:
-            setattr(self, f.name, np.ascontiguousarray(getattr(self, f.name)[rows]))
+        m = rows.size
+        for f in fields:
+            buf = self._buf[f.name]
+            new = np.empty_like(buf)  # rows past m are written when appended
+            np.take(buf[: self._n], rows, axis=0, out=new[:m])
+            self._buf[f.name] = new
+        self._n = m
 
     def permute(self, perm: np.ndarray) -> None:
         """Renumber: new row ``q`` is old row ``perm[q]`` (``perm`` a permutation)."""
         perm = np.asarray(perm, dtype=np.int64)
         if perm.shape != (self.n,):
             raise ValueError(f"a permutation of {self.n} rows is needed, got {perm.shape}")
-        self.take(perm)
+        self.take(perm, _RENUMBERED)
 
     def set_slots(self, n_slots: int) -> None:
         """Widen the wall-history fields to ``n_slots`` slots (new slots empty)."""
         if n_slots < self.n_slots:
             raise ValueError("wall-history slots can only be added")
+        old_slots = self.n_slots
+        self.n_slots = int(n_slots)
         for f in FIELDS:
             if SLOTS not in f.shape:
                 continue
-            old = getattr(self, f.name)
-            new = np.zeros((self.n, *[n_slots if s == SLOTS else s for s in f.shape]), f.dtype)
-            new[:, : self.n_slots] = old
-            setattr(self, f.name, new)
-        self.n_slots = int(n_slots)
+            old = self._buf[f.name]
+            new = np.zeros((self._cap, *self._shape(f)), dtype=f.dtype)
+            new[:, :old_slots] = old
+            self._buf[f.name] = new
 
     def copy(self) -> ParticleState:
-        """A deep copy."""
-        out = ParticleState.__new__(ParticleState)
-        out.n_slots = self.n_slots
+        """A deep copy (of the first :attr:`n` rows)."""
+        out = ParticleState(self.n_slots)
+        out._reserve(self._n)
         for f in FIELDS:
-            setattr(out, f.name, getattr(self, f.name).copy())
+            out._buf[f.name][:] = self._buf[f.name][: self._n]
+        out._n = self._n
         return out
