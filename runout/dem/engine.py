@@ -73,7 +73,7 @@ from runout.dem.contacts import (
     rotate_spring,
     rotate_spring_dx,
 )
-from runout.dem.neighbours import build_grid, scan_pairs, transfer_history, wrap_positions
+from runout.dem.neighbours import build_grid_box, scan_pairs, transfer_history, wrap_positions
 from runout.dem.walls import wall_contacts
 
 __all__ = ["E_FIELDS", "advance", "pair_forces", "particle_update"]
@@ -1058,11 +1058,15 @@ def _rebuild(
     number of every old particle (empty: no renumbering since the old list), through which
     the pair histories are carried.
 
-    Returns ``(ptr, nbr, psh, ht, hr, pst, perm)``; ``perm`` is empty when the list was built.
+    Returns ``(ptr, nbr, psh, ht, hr, pst, perm, grid)``; ``perm`` is empty when the list
+    was built; ``grid = (box, nc, cell_start, cell_particles)`` is the cell grid it was
+    built from (:func:`runout.dem.neighbours.build_grid_box`).
     """
     n = x.shape[0]
     wrap_positions(x, image, lo, length, periodic)
-    nc, cell_of, cell_start, cell_particles = build_grid(x, rad, skin, lo, length, periodic)
+    nc, cell_of, cell_start, cell_particles, box = build_grid_box(
+        x, rad, skin, lo, length, periodic
+    )
     if sort:
         for q in range(n):
             if cell_particles[q] != q:
@@ -1074,6 +1078,7 @@ def _rebuild(
                     hr,
                     np.zeros((0, 2)),
                     cell_particles,
+                    (box, nc, cell_start, cell_particles),
                 )
     new_of_old = renum
     if renum.shape[0] == 0:
@@ -1100,7 +1105,16 @@ def _rebuild(
         xb[i, 0] = x[i, 0]
         xb[i, 1] = x[i, 1]
         xb[i, 2] = x[i, 2]
-    return nptr, nnbr, npsh, nht, nhr, np.zeros((np_, 2)), np.zeros(0, dtype=np.int64)
+    return (
+        nptr,
+        nnbr,
+        npsh,
+        nht,
+        nhr,
+        np.zeros((np_, 2)),
+        np.zeros(0, dtype=np.int64),
+        (box, nc, cell_start, cell_particles),
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -1180,8 +1194,10 @@ def advance(
     rebuild, the call returns before that step with ``status[0] = RENUMBER`` and the cell
     order ``perm``: the caller permutes every per-particle array
     (:class:`runout.dem.state.ParticleState`) and calls again for the remaining steps with
-    ``renum``. Returns the (possibly rebuilt) neighbour-list arrays and the requested
-    renumbering, ``(ptr, nbr, psh, ht, hr, pst, perm)`` (``perm`` empty when none).
+    ``renum``. Returns the (possibly rebuilt) neighbour-list arrays, the requested
+    renumbering and the cell grid of the last list built in the call,
+    ``(ptr, nbr, psh, ht, hr, pst, perm, (box, nc, cell_start, cell_particles))``
+    (``perm`` empty when none; the grid's arrays empty when no list was built).
     """
     n = x.shape[0]
     nw = wtype.shape[0]
@@ -1195,6 +1211,8 @@ def advance(
     olim = fpar[15]
     status[0] = OK
     noperm = np.zeros(0, dtype=np.int64)
+    # the cell grid of the last list built in this call (empty: none built)
+    grid = (np.zeros((0, 3)), np.zeros(0, dtype=np.int64), noperm, noperm)
     par = ipar[8] != 0
     sort = ipar[11] != 0
     # per-thread force buffers (force, torque, contact count, Σ|F_n|), cleared by the gather
@@ -1228,7 +1246,7 @@ def advance(
     for it in range(nsteps):
         store = it == nsteps - 1  # per-particle energy shares at the last step
         if ipar[5] != 0:
-            nptr, nnbr, npsh, nht, nhr, npst, perm = _rebuild(
+            nptr, nnbr, npsh, nht, nhr, npst, perm, ngrid = _rebuild(
                 x,
                 rad,
                 fixed,
@@ -1252,8 +1270,9 @@ def advance(
                 status[1] = ipar[7]
                 status[2] = -1
                 status[3] = -1
-                return ptr, nbr, psh, ht, hr, pst, perm
+                return ptr, nbr, psh, ht, hr, pst, perm, grid
             ptr, nbr, psh, ht, hr, pst = nptr, nnbr, npsh, nht, nhr, npst
+            grid = ngrid
             renum = noperm  # used up: later lists start from this one
             pg_img = _image_energy(mass, vol, fixed, image, fpar, ipar)
             ipar[5] = 0
@@ -1520,7 +1539,7 @@ def advance(
             status[1] = ipar[7]
             status[2] = who
             status[3] = other
-            return ptr, nbr, psh, ht, hr, pst, noperm
+            return ptr, nbr, psh, ht, hr, pst, noperm, grid
         # energy available: initial kinetic + elastic, gravity released up to x_{n+1}
         pg_next = tot[R_PGNEXT] + pg_img
         avail = (
@@ -1542,8 +1561,8 @@ def advance(
             status[1] = ipar[7]
             status[2] = who
             status[3] = -1
-            return ptr, nbr, psh, ht, hr, pst, noperm
+            return ptr, nbr, psh, ht, hr, pst, noperm, grid
         if tot[R_FAR] > 0:
             ipar[5] = 1
         ipar[9] = 1
-    return ptr, nbr, psh, ht, hr, pst, noperm
+    return ptr, nbr, psh, ht, hr, pst, noperm, grid

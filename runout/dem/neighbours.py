@@ -38,8 +38,10 @@ __all__ = [
     "brute_force_pairs",
     "build_cells",
     "build_grid",
+    "build_grid_box",
     "build_verlet",
     "cell_grid_shape",
+    "grid_overlaps",
     "scan_pairs",
     "transfer_history",
     "transpose",
@@ -143,6 +145,22 @@ def build_cells(x, origin, size, nc):
 
 
 @njit(cache=True, error_model="numpy")
+def build_grid_box(x, rad, skin, lo, length, periodic):
+    """:func:`build_grid`, and the grid's geometry ``box = (origin, cell size)``, (2, 3)."""
+    n = x.shape[0]
+    rmax = 0.0
+    for i in range(n):
+        rmax = max(rmax, rad[i])
+    cutoff = 2.0 * rmax + skin
+    origin, size, nc = cell_grid_shape(x, rad, cutoff, lo, length, periodic)
+    cell_of, cell_start, cell_particles = build_cells(x, origin, size, nc)
+    box = np.empty((2, 3))
+    box[0] = origin
+    box[1] = size
+    return nc, cell_of, cell_start, cell_particles, box
+
+
+@njit(cache=True, error_model="numpy")
 def build_grid(x, rad, skin, lo, length, periodic):
     """The cell grid of the particles and their counting sort into it.
 
@@ -155,14 +173,82 @@ def build_grid(x, rad, skin, lo, length, periodic):
     cell_of, cell_start, cell_particles : int64 arrays
         As :func:`build_cells`.
     """
-    n = x.shape[0]
-    rmax = 0.0
-    for i in range(n):
-        rmax = max(rmax, rad[i])
-    cutoff = 2.0 * rmax + skin
-    origin, size, nc = cell_grid_shape(x, rad, cutoff, lo, length, periodic)
-    cell_of, cell_start, cell_particles = build_cells(x, origin, size, nc)
+    nc, cell_of, cell_start, cell_particles, _ = build_grid_box(x, rad, skin, lo, length, periodic)
     return nc, cell_of, cell_start, cell_particles
+
+
+@njit(cache=True, error_model="numpy")
+def grid_overlaps(xq, rq, x, rad, box, nc, cell_start, cell_particles, reach, length, periodic):
+    """Particles of a cell grid that overlap query spheres: O(neighbours) per query.
+
+    Parameters
+    ----------
+    xq, rq : float64[k, 3], float64[k]
+        Query centres and radii.
+    x, rad : float64[N, 3], float64[N]
+        Current centres and radii of the particles (rows as in ``cell_particles``).
+    box, nc, cell_start, cell_particles : arrays
+        A grid from :func:`build_grid_box`, built when every particle was within
+        ``reach − R_max`` of where it is binned (−1 in ``cell_particles``: skipped).
+    reach : float
+        How far a particle's centre may be from the query's and still overlap it, plus
+        how far it may have moved since the grid was built (``R_q,max + R_max + skin/2``).
+    length, periodic : float64[3], bool[3]
+        Box lengths and periodic axes (minimum image).
+
+    Returns
+    -------
+    q, j : int64 arrays
+        The overlapping pairs (query ``q``, particle ``j``), by query then particle.
+    """
+    k = xq.shape[0]
+    out_q = []
+    out_j = []
+    lo_c = np.empty(3, dtype=np.int64)
+    cnt = np.empty(3, dtype=np.int64)
+    found = np.empty(0, dtype=np.int64)
+    for q in range(k):
+        for a in range(3):
+            c0 = math.floor((xq[q, a] - reach - box[0, a]) / box[1, a])
+            c1 = math.floor((xq[q, a] + reach - box[0, a]) / box[1, a])
+            if periodic[a]:
+                lo_c[a] = c0
+                cnt[a] = min(c1 - c0 + 1, nc[a])
+            else:
+                c0 = min(max(c0, 0), nc[a] - 1)
+                c1 = min(max(c1, 0), nc[a] - 1)
+                lo_c[a] = c0
+                cnt[a] = c1 - c0 + 1
+        hits = []
+        for o0 in range(cnt[0]):
+            a0 = (lo_c[0] + o0) % nc[0]
+            for o1 in range(cnt[1]):
+                a1 = (lo_c[1] + o1) % nc[1]
+                for o2 in range(cnt[2]):
+                    a2 = (lo_c[2] + o2) % nc[2]
+                    c = (a0 * nc[1] + a1) * nc[2] + a2
+                    for s in range(cell_start[c], cell_start[c + 1]):
+                        j = cell_particles[s]
+                        if j < 0:
+                            continue
+                        d2 = 0.0
+                        for a in range(3):
+                            d = _min_image(xq[q, a] - x[j, a], a, length, periodic)
+                            d2 += d * d
+                        cut = rq[q] + rad[j]
+                        if d2 < cut * cut:
+                            hits.append(j)
+        if len(hits) > 0:
+            found = np.sort(np.array(hits, dtype=np.int64))
+            for j in found:
+                out_q.append(q)
+                out_j.append(j)
+    rq_ = np.empty(len(out_q), dtype=np.int64)
+    rj_ = np.empty(len(out_j), dtype=np.int64)
+    for t in range(len(out_q)):
+        rq_[t] = out_q[t]
+        rj_[t] = out_j[t]
+    return rq_, rj_
 
 
 @njit(cache=True, error_model="numpy")

@@ -62,7 +62,7 @@ from runout.dem.materials import (
     pair_parameters,
     wall_parameters,
 )
-from runout.dem.neighbours import brute_force_pairs, build_verlet
+from runout.dem.neighbours import brute_force_pairs, build_verlet, grid_overlaps
 from runout.dem.state import ParticleState
 from runout.dem.walls import NFPAR, NIPAR, Wall
 
@@ -316,6 +316,10 @@ class Simulation:
         self._rank = np.zeros(0, dtype=np.int64)  # user row -> internal row
         self._next_id = 0  # ids are never reused
         self._removed_any = False
+        # (box, nc, cell_start, cell_particles, rows, largest radius) of the last list build
+        self._grid = None
+        self._grid_ok = False  # every particle in it within half the skin of where it was binned
+        self._last_grid = None
         self._nsorts = 0
         self._sorted = False  # user rows are not the internal rows
         self._renumbered = False  # ids are not the internal rows
@@ -536,27 +540,24 @@ class Simulation:
             mass = rho * vol
             inertia = 0.4 * mass * rad**2
         # overlaps, against the new and the existing particles
-        allx = np.concatenate([self._p.x, x3])
-        allr = np.concatenate([self._p.rad, rad])
         n0 = self._p.n
         if n0 + n > 1:
             length = self._fpar[10:13]
-            ptr, nbr = build_verlet(
-                allx,
-                allr,
-                np.zeros(n0 + n, dtype=np.bool_),
-                0.0,
-                self._fpar[7:10].copy(),
-                length.copy(),
-                self._periodic,
-            )
-            ii = np.repeat(np.arange(n0 + n), np.diff(ptr))
+            ii, nbr = self._touching(x3, rad)  # combined rows: existing, then these
             if nbr.size:
-                d = allx[ii] - allx[nbr]
+                old = ii < n0
+                xa = np.empty((ii.size, 3))
+                ra = np.empty(ii.size)
+                xa[old] = self._p.x[ii[old]]
+                ra[old] = self._p.rad[ii[old]]
+                xa[~old] = x3[ii[~old] - n0]
+                ra[~old] = rad[ii[~old] - n0]
+                rb = rad[nbr - n0]
+                d = xa - x3[nbr - n0]
                 d -= np.where(self._periodic, length * np.rint(d / length), 0.0)
-                ov = allr[ii] + allr[nbr] - np.sqrt((d * d).sum(1))
-                rel = ov / np.minimum(allr[ii], allr[nbr])
-                badk = np.flatnonzero((rel > overlap_tolerance) & (np.maximum(ii, nbr) >= n0))
+                ov = ra + rb - np.sqrt((d * d).sum(1))
+                rel = ov / np.minimum(ra, rb)
+                badk = np.flatnonzero(rel > overlap_tolerance)
                 if badk.size:
                     k = badk[0]
                     a, b = int(ii[k]), int(nbr[k])
@@ -594,7 +595,9 @@ class Simulation:
         self._p.wcount[:] = 0
         self._p.wfn[:] = 0.0
         self._p.bad[:] = 0
-        self._sync_order()
+        # the new ids exceed all others: they are the last rows, internal and user-facing
+        self._rank = np.concatenate([self._rank, np.arange(n0, n0 + n)])
+        self._renumbered = self._renumbered or bool(np.any(ids != np.arange(n0, n0 + n)))
         # pad the neighbour rows of the new particles (no old neighbours)
         self._ptr = np.concatenate([self._ptr, np.full(n, self._ptr[-1])])
         self._ipar[5] = 1
@@ -605,6 +608,72 @@ class Simulation:
             self._e0 = None
             self._ipar[9] = 0
         return ids
+
+    # Indexed overlap check of added particles: the cell grid of the last neighbour-list
+    # build holds every particle that existed then, binned where it was (at xb). Each has
+    # moved less than half the skin since, unless a rebuild is due or particles were moved
+    # by hand: then the largest move since is measured (O(N), but vectorised and far
+    # cheaper than a search). Particles added since are checked directly. Before the first
+    # step, and for large batches, all particles are searched as before.
+    def _touching(self, x3: np.ndarray, rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs ``(a, b)``, ``a < b``, sorted, of touching spheres with ``b`` one of the new
+        ones; rows ``0 … n0 − 1`` are the existing particles (internal), ``n0 + q`` new one
+        ``q``."""
+        p = self._p
+        n0, k = p.n, x3.shape[0]
+        length = self._fpar[10:13].copy()
+        grid = self._grid
+        pending = n0 - grid[4] if grid is not None else 0
+        if grid is None or pending * k > 10**6 or k > max(n0, 1000):
+            allx = np.concatenate([p.x, x3])
+            allr = np.concatenate([p.rad, rad])
+            ptr, nbr = build_verlet(
+                allx,
+                allr,
+                np.zeros(n0 + k, dtype=np.bool_),
+                0.0,
+                self._fpar[7:10].copy(),
+                length,
+                self._periodic,
+            )
+            ii = np.repeat(np.arange(n0 + k), np.diff(ptr))
+            keep = nbr >= n0
+            return ii[keep], nbr[keep]
+        box, nc, cell_start, cell_particles, n_grid, rmax = grid
+        if self._grid_ok:
+            drift = 0.5 * self._fpar[6]
+        else:
+            d = p.x[:n_grid] - p.xb[:n_grid]
+            drift = float(np.sqrt((d * d).sum(1).max())) if n_grid else 0.0
+        reach = float(rad.max()) + rmax + drift
+        q, j = grid_overlaps(
+            x3, rad, p.x, p.rad, box, nc, cell_start, cell_particles, reach, length, self._periodic
+        )
+        a_parts = [j]
+        b_parts = [n0 + q]
+        if pending:  # added since the grid was built
+            d = x3[:, None, :] - p.x[None, n_grid:, :]
+            d -= np.where(self._periodic, length * np.rint(d / length), 0.0)
+            cut = rad[:, None] + p.rad[None, n_grid:]
+            qq, pp = np.nonzero((d * d).sum(-1) < cut * cut)
+            a_parts.append(n_grid + pp)
+            b_parts.append(n0 + qq)
+        if k > 1:  # among themselves
+            ptr, nbr = build_verlet(
+                x3,
+                rad,
+                np.zeros(k, dtype=np.bool_),
+                0.0,
+                self._fpar[7:10].copy(),
+                length,
+                self._periodic,
+            )
+            a_parts.append(n0 + np.repeat(np.arange(k), np.diff(ptr)))
+            b_parts.append(n0 + nbr)
+        a = np.concatenate(a_parts).astype(np.int64)
+        b = np.concatenate(b_parts).astype(np.int64)
+        srt = np.lexsort((b, a))
+        return a[srt], b[srt]
 
     def add_wall(self, wall: Wall, material: Material) -> int:
         """Add a wall or obstacle with its contact material; returns its index.
@@ -764,6 +833,11 @@ class Simulation:
         self._hr = self._hr[sel]
         self._pst = self._pst[sel]
         self._p.take(np.flatnonzero(keep))
+        if self._grid is not None:
+            box, nc, cell_start, cell_particles, n_grid, _ = self._grid
+            cp = np.where(cell_particles >= 0, cell_particles, 0)
+            cp = np.where((cell_particles >= 0) & keep[cp], new_index[cp], -1)
+            self._grid = (box, nc, cell_start, cp, int(keep[:n_grid].sum()), self._grid[5])
         self._removed_any = True
         self._sync_order()
 
@@ -781,6 +855,7 @@ class Simulation:
         pos = _as_points(value, self.n_particles, self.dim, "position")
         self._p.x[np.ix_(self._rank, self._axes)] = pos
         self._ipar[5] = 1
+        self._grid_ok = False
 
     @property
     def unwrapped_positions(self) -> np.ndarray:
@@ -1216,6 +1291,8 @@ class Simulation:
                 renum,
             )
             pairs = out[:6]
+            if p is self._p and out[7][1].size:  # a list was built: keep its grid
+                self._last_grid = (*out[7], p.n)
             if status[0] != engine.RENUMBER:
                 return pairs
             perm = out[6]
@@ -1294,6 +1371,7 @@ class Simulation:
 
     def _kernel_chunk(self, m: int, offset: int, dt: float) -> None:
         """``m`` steps of the current chunk, ``offset`` of its steps taken already."""
+        self._last_grid = None
         pairs = self._run_kernel(
             m,
             self._p,
@@ -1308,6 +1386,10 @@ class Simulation:
             offset,
         )
         self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst = pairs
+        if self._last_grid is not None:
+            g = self._last_grid
+            self._grid = (*g, float(self._p.rad[: g[4]].max()) if g[4] else 0.0)
+        self._grid_ok = self._grid is not None and self._ipar[5] == 0
         if self._ipar[12] != self._nsorts:
             self._sync_order()
         if self._status[0] != 0:
