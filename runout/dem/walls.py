@@ -262,36 +262,103 @@ class Heightfield(Wall):
     Each cell is split into two triangles along its (SW–NE) diagonal. A particle's contacts
     are the local minima of its distance to the surface (see
     :mod:`runout.dem.heightfield`), which is right on faces, edges and vertices, and gives
-    two contacts in a trough narrower than the particle.
+    two contacts in a trough narrower than the particle. The heights are read when the wall
+    is added to a simulation.
 
     Parameters
     ----------
     grid : landlab.RasterModelGrid
         Grid with the node field ``topographic__elevation`` (m).
+    bounds : (xmin, ymin, xmax, ymax), optional
+        A window of the grid (map coordinates, m): the wall is the surface of the nodes
+        with ``xmin <= x <= xmax`` and ``ymin <= y <= ymax`` only (e.g. a DEM zone and its
+        margin), at least 2 × 2 nodes. A window reaching past the grid is cut to it.
+        Default: the whole grid. Particles beyond the window's edge meet its edge
+        triangles, as at the edge of a whole grid.
+
+    Raises
+    ------
+    ValueError
+        If ``bounds`` are not four finite numbers with ``xmin < xmax`` and
+        ``ymin < ymax``, lie outside the grid, or hold fewer than 2 × 2 nodes; if the grid
+        has no (finite) ``topographic__elevation`` (when the wall is packed).
     """
 
     grid: object
+    bounds: tuple[float, float, float, float] | None = None
+
+    def __post_init__(self):
+        if self.bounds is not None:
+            self.window()  # check the window now
+
+    def window(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[slice, slice]]:
+        """The nodes of the wall: ``(x, y, z, (rows, cols))``.
+
+        ``x`` (ncols,) and ``y`` (nrows,) are the node coordinates of the window's columns
+        and rows, ``z`` (nrows, ncols) the grid's ``topographic__elevation`` there (the
+        whole grid without ``bounds``), and ``rows``, ``cols`` the slices of the grid's
+        node rows and columns they are.
+        """
+        g = self.grid
+        nr, nc = g.shape
+        xs = np.asarray(g.x_of_node, dtype=float).reshape(nr, nc)[0]
+        ys = np.asarray(g.y_of_node, dtype=float).reshape(nr, nc)[:, 0]
+        rows, cols = slice(0, nr), slice(0, nc)
+        if self.bounds is not None:
+            b = np.asarray(self.bounds, dtype=float).ravel()
+            if b.shape != (4,) or not np.all(np.isfinite(b)):
+                raise ValueError(
+                    f"bounds must be four finite numbers (xmin, ymin, xmax, ymax), got "
+                    f"{self.bounds!r}"
+                )
+            xmin, ymin, xmax, ymax = b
+            if not (xmin < xmax and ymin < ymax):
+                raise ValueError(
+                    f"bounds {tuple(b.tolist())} are an empty window: need xmin < xmax and "
+                    "ymin < ymax"
+                )
+            extent = (xs[0], ys[0], xs[-1], ys[-1])
+            if xmax < xs[0] or xmin > xs[-1] or ymax < ys[0] or ymin > ys[-1]:
+                raise ValueError(
+                    f"bounds {tuple(b.tolist())} lie outside the grid, whose nodes span "
+                    f"x {extent[0]:g} … {extent[2]:g}, y {extent[1]:g} … {extent[3]:g}"
+                )
+            tol_x = 1e-9 * float(g.dx)
+            tol_y = 1e-9 * float(g.dy)
+            ci = np.flatnonzero((xs >= xmin - tol_x) & (xs <= xmax + tol_x))
+            ri = np.flatnonzero((ys >= ymin - tol_y) & (ys <= ymax + tol_y))
+            if ci.size < 2 or ri.size < 2:
+                raise ValueError(
+                    f"bounds {tuple(b.tolist())} hold {ri.size} × {ci.size} nodes of the grid "
+                    f"(rows × columns; spacing {float(g.dy):g} × {float(g.dx):g} m): a "
+                    "heightfield needs at least 2 × 2"
+                )
+            rows = slice(int(ri[0]), int(ri[-1]) + 1)
+            cols = slice(int(ci[0]), int(ci[-1]) + 1)
+        if "topographic__elevation" not in g.at_node:
+            raise ValueError("the grid has no node field 'topographic__elevation'")
+        z = np.asarray(g.at_node["topographic__elevation"], dtype=float).reshape(nr, nc)
+        z = z[rows, cols]
+        if not np.all(np.isfinite(z)):
+            r, c = np.argwhere(~np.isfinite(z))[0]
+            bad = (rows.start + int(r)) * nc + cols.start + int(c)
+            raise ValueError(f"topographic__elevation is not finite at node {bad}")
+        return xs[cols], ys[rows], z.copy(), (rows, cols)
 
     def pack(self, dim):
         if dim != 3:
             raise ValueError("Heightfield is a 3-D wall; use BedProfile in 2-D")
         g = self.grid
-        if "topographic__elevation" not in g.at_node:
-            raise ValueError("the grid has no node field 'topographic__elevation'")
-        z = np.asarray(g.at_node["topographic__elevation"], dtype=float)
-        if not np.all(np.isfinite(z)):
-            bad = int(np.flatnonzero(~np.isfinite(z))[0])
-            raise ValueError(f"topographic__elevation is not finite at node {bad}")
-        nr, nc = g.shape
+        x, y, z, _ = self.window()
         ip = np.zeros(NIPAR, np.int64)
-        ip[0] = nr
-        ip[1] = nc
+        ip[0] = z.shape[0]
+        ip[1] = z.shape[1]
         fp = np.zeros(NFPAR)
-        fp[0] = float(g.x_of_node[0])
-        fp[1] = float(g.y_of_node[0])
+        fp[0] = float(x[0])
+        fp[1] = float(y[0])
         fp[2] = float(g.dx)
         fp[3] = float(g.dy)
-        return W_HEIGHTFIELD, ip, fp, z.copy(), MAX_WALL_CONTACTS
+        return W_HEIGHTFIELD, ip, fp, z.ravel(), MAX_WALL_CONTACTS
 
 
 @njit(cache=True, error_model="numpy")

@@ -276,3 +276,66 @@ def test_wall_force_peaks_are_the_largest_per_step_force(dim):
     np.testing.assert_array_equal(ds["wall_force_peak"].isel(time=1).values, peaks[0])
     np.testing.assert_array_equal(ds["wall_force_peak"].isel(time=2).values, peaks[1])
     assert ds["wall_force_peak"].dims == ("wall", "time")
+
+
+def test_heightfield_window_holds_the_grid_heights_inside_the_bounds():
+    g = raster(lambda x, y: 0.3 + 0.2 * x - 0.1 * y + 0.05 * np.sin(7 * x * y))
+    bounds = (0.25, 0.35, 0.95, 0.8)  # 0.8 lies on a node row: included
+    hf = Heightfield(g, bounds=bounds)
+    x, y, z, (rows, cols) = hf.window()
+    inside = (
+        (g.x_of_node >= bounds[0])
+        & (g.x_of_node <= bounds[2])
+        & (g.y_of_node >= bounds[1])
+        & (g.y_of_node <= bounds[3] + 1e-12)
+    )
+    np.testing.assert_array_equal(z.ravel(), g.at_node["topographic__elevation"][inside])
+    np.testing.assert_allclose(x, np.arange(3, 10) * 0.1, rtol=1e-12)
+    np.testing.assert_allclose(y, np.arange(4, 9) * 0.1, rtol=1e-12)
+    assert z.shape == (5, 7) and (rows, cols) == (slice(4, 9), slice(3, 10))
+    _, ip, fp, data, _ = hf.pack(3)
+    assert ip[0] == 5 and ip[1] == 7
+    np.testing.assert_array_equal(data, g.at_node["topographic__elevation"][inside])
+    assert fp[0] == x[0] and fp[1] == y[0] and fp[2] == 0.1 and fp[3] == 0.1
+    # a window reaching past the grid is cut to it; no bounds: the whole grid
+    x2, y2, z2, _ = Heightfield(g, bounds=(-5.0, -5.0, 0.35, 0.15)).window()
+    assert z2.shape == (2, 4) and x2[0] == g.x_of_node[0] and y2[0] == g.y_of_node[0]
+    assert Heightfield(g).window()[2].shape == g.shape
+
+
+@pytest.mark.parametrize(
+    "bounds,match",
+    [
+        ((0.5, 0.2, 0.5, 0.8), "empty window"),
+        ((0.9, 0.2, 0.1, 0.8), "empty window"),
+        ((5.0, 0.2, 6.0, 0.8), "outside the grid"),
+        ((0.2, -3.0, 0.8, -2.0), "outside the grid"),
+        ((0.22, 0.2, 0.28, 0.8), "hold 7 × 0 nodes"),
+        ((0.2, 0.2, 0.35, 0.29), "hold 1 × 2 nodes"),
+        ((0.2, 0.2, np.nan, 0.8), "four finite numbers"),
+        ((0.2, 0.2, 0.8), "four finite numbers"),
+    ],
+)
+def test_a_bad_heightfield_window_is_a_clear_error(bounds, match):
+    g = raster(lambda x, y: 0.2 + 0 * x)
+    with pytest.raises(ValueError, match=match):
+        Heightfield(g, bounds=bounds)
+
+
+def test_a_windowed_heightfield_acts_like_the_whole_grid_inside_the_window():
+    g = raster(lambda x, y: 0.5 - 0.3 * x + 0.1 * np.abs(y - 0.55), nrows=12, ncols=14)
+
+    def roll(wall):
+        sim = Simulation(dim=3, dt=2e-5)
+        sim.add_particles(
+            [[0.62, 0.5, 0.5 - 0.3 * 0.62 + R + 0.02]], R, density=2500.0, material=MAT
+        )
+        sim.add_wall(wall, material=MAT)
+        sim.run(0.15)
+        return sim
+
+    whole = roll(Heightfield(g))
+    part = roll(Heightfield(g, bounds=(0.3, 0.2, 1.0, 0.9)))
+    assert np.abs(whole.velocities).max() > 0.1  # it rolled down the slope
+    np.testing.assert_allclose(part.positions, whole.positions, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(part.velocities, whole.velocities, rtol=0, atol=1e-10)
