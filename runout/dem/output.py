@@ -159,7 +159,8 @@ def records_to_dataset(sim, layout: str = "auto"):
     for part in recs[0]["energy"] if nt else []:
         if part == "time":
             continue
-        ds[f"energy_{part}"] = (
+        name = part if part.startswith("energy_") else f"energy_{part}"
+        ds[name] = (
             (t_dim,),
             np.array([r["energy"][part] for r in recs]),
             {"units": "J", "long_name": f"energy: {part.replace('_', ' ')}"},

@@ -262,6 +262,10 @@ def test_records_and_results_across_removals():
     assert track.sizes["record"] == 3
     assert track["time"].values[-1] == sim.time
     assert "energy_total" in ds and ds["energy_total"].dims == ("snapshot",)
+    # the open-system ledger over the snapshots: what left, then what came in
+    np.testing.assert_array_equal(ds["energy_removed"].values > 0, [False, True, True])
+    np.testing.assert_array_equal(ds["energy_added"].values > 0, [False, False, True])
+    np.testing.assert_allclose(ds["energy_total"].values, ds["energy_total"].values[0], rtol=1e-9)
     assert ds["wall_force"].dims == ("wall", "snapshot", "wall_axis")
     # the wide layout on request: every id recorded, NaN where absent
     wide = sim.results(layout="wide")
