@@ -2,7 +2,8 @@
 
 Runs a few scenes (a bounce, a periodic sheared bed with spatial sorting and rolling
 resistance, a 2-D pour into a barrier, boulders on a heightfield, a settling suspension in
-a fluid, and a scene with particles added mid-run) and stores the final positions,
+a fluid, a scene with particles added mid-run and, in trees that can, one with particles
+removed and added mid-run under external forces) and stores the final positions,
 velocities, spins, the energy parts and the recorded results of each. ``compare`` reports,
 for each array, whether two stored runs are identical (``np.array_equal``) and the largest
 difference otherwise.
@@ -155,6 +156,30 @@ def _added_mid_run():
     return sim
 
 
+def _removed_mid_run():
+    """Particles removed and added while running, with external forces (only in trees
+    that have Simulation.remove_particles and Simulation.external_forces)."""
+    import warnings
+
+    from runout.dem import LinearSpringDashpot, Plane, Simulation, random_packing
+
+    mat = LinearSpringDashpot(normal_stiffness=5e4, damping_ratio=0.3, friction=0.5)
+    sim = Simulation(dim=3, parallel=False, spatial_sort=True)
+    pos, rad = random_packing((0, 0, 0.0), (0.3, 0.3, 0.3), solid_fraction=0.2, radius=0.015)
+    sim.add_particles(pos, rad, density=2500.0, material=mat)
+    sim.add_wall(Plane(point=(0, 0, 0), normal=(0, 0, 1)), material=mat)
+    sim.run(0.1, record_interval=0.05)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        sim.remove_particles(sim.particle_ids[::5])
+    sim.add_particles([[0.15, 0.15, 0.6]], 0.02, density=2500.0, material=mat)
+    f = np.zeros((sim.n_particles, 3))
+    f[:, 0] = 0.01
+    sim.external_forces = f
+    sim.run(0.2, record_interval=0.05)
+    return sim
+
+
 SCENES = {
     "bounce": _bounce,
     "sheared_bed": _sheared_bed,
@@ -162,6 +187,7 @@ SCENES = {
     "heightfield": _heightfield,
     "fluid": _fluid,
     "added_mid_run": _added_mid_run,
+    "removed_mid_run": _removed_mid_run,
 }
 STATE = ("positions", "velocities", "spins")
 
@@ -181,7 +207,13 @@ def snapshot(sim) -> dict[str, np.ndarray]:
 
 def save(path: str) -> None:
     arrays = {}
+    from runout.dem import Simulation
+
     for name, build in SCENES.items():
+        if name == "removed_mid_run" and not (
+            hasattr(Simulation, "remove_particles") and hasattr(Simulation, "external_forces")
+        ):
+            continue
         sim = build()
         for key, val in snapshot(sim).items():
             arrays[f"{name}/{key}"] = val
