@@ -4,19 +4,21 @@ One call of :func:`advance` runs ``nsteps`` steps without returning to Python. A
 
 1. rebuild the Verlet list if flagged (largest displacement since the last build above half
    the skin), carrying the contact histories over (:mod:`runout.dem.neighbours`). With
-   spatial sorting on, the particles are first renumbered in the order of their cells (all
-   per-particle state, the wall-contact histories and the user ids in ``order`` permuted
-   alike; the pair histories follow through the renumbering), so that neighbours in space
-   are neighbours in memory;
+   spatial sorting on, the particles are first renumbered in the order of their cells, so
+   that neighbours in space are neighbours in memory: :func:`advance` returns the cell
+   order, the caller permutes all per-particle arrays in one place
+   (:meth:`runout.dem.state.ParticleState.permute`: the state, the wall-contact histories
+   and the ids in ``order`` alike) and calls again; the pair histories follow through the
+   renumbering when the list is built;
 2. :func:`pair_forces` — every listed pair once (parallel over chunks of rows ``i`` of the
    half list); a pair's force and torques are added to ``i`` and ``j`` in the buffer of the
    thread that computes it (``pbuf[thread]``, per-thread buffers: no two threads write the
    same memory; one buffer on the serial path);
 3. :func:`particle_update` — parallel over particles: each one *gathers* its force from the
    per-thread buffers (and clears them), adds its wall and obstacle contacts, gravity,
-   buoyancy and drag, and integrates (below). With one thread the result does not depend on
-   the chunking; with several the summation order of a particle's contacts may differ from
-   run to run (round-off only);
+   buoyancy, drag and the external forces, and integrates (below). With one thread the
+   result does not depend on the chunking; with several the summation order of a
+   particle's contacts may differ from run to run (round-off only);
 4. serial bookkeeping of the per-chunk sums: wall forces, energy, blow-up checks.
 
 Integration (the seed's iv.12–iv.16, corrected)
@@ -40,7 +42,7 @@ Energy at ``t_n``: translational and rotational kinetic energy ``½ m v_{n−½}
 (the leapfrog's conserved "shadow" kinetic energy — exact for a linear spring), gravity
 ``−(m − ρ_f V) g·x_n`` on unwrapped positions, elastic energy of the normal and tangential
 (and rolling) springs, and the cumulative work of dashpots, friction sliding, mass and
-local damping and the fluid drag.
+local damping, the fluid drag and the external forces.
 
 The work of a force over ``[t_{n−1}, t_n]`` is the trapezoid
 ``½ (F_{n−1} + F_n)·v_{n−½} dt``. Its two halves are summed over the particles when they
@@ -48,6 +50,12 @@ are known: ``½ F_n·v_{n−½} dt`` before the velocity update of step n, and
 ``½ F_n·v_{n+½} dt`` after it (carried in ``ebuf`` to the next step, where
 ``v_{n+½}`` is the ``v_{n'−½}`` of step ``n' = n + 1``), so that no force of the previous
 step is stored per particle.
+
+The contact dissipation of the interval, ``−W_c − ΔE_el``, is booked when a dissipative
+contact is active at either end of it: in the step where the last such contact opened, the
+carried half ``½ F_{n−1}·v_{n−½} dt`` of its dashpot force and the release of its elastic
+energy are still to be booked (leaving them out cost a first-order, ``2 ζ ω dt`` relative,
+loss per impact).
 """
 
 from __future__ import annotations
@@ -65,7 +73,7 @@ from runout.dem.contacts import (
     rotate_spring,
     rotate_spring_dx,
 )
-from runout.dem.neighbours import build_grid, scan_pairs, transfer_history, wrap_positions
+from runout.dem.neighbours import build_grid_box, scan_pairs, transfer_history, wrap_positions
 from runout.dem.walls import wall_contacts
 
 __all__ = ["E_FIELDS", "advance", "pair_forces", "particle_update"]
@@ -77,7 +85,18 @@ E_TIME, E_POS, E_OVER, E_DEST = 10, 11, 12, 13
 # second halves of the trapezoidal works (contact, mass damping, local damping, fluid) of
 # the last step, carried to the next one
 E_AC, E_AM, E_AL, E_AF = 14, 15, 16, 17
-E_FIELDS = 20
+# the dashpot and friction estimates of the last step (they split the dissipation of the
+# next step when that one has no dissipative contact left: a contact that just opened)
+E_SD, E_SF = 18, 19
+# external forces: the carried second half of their work, and their cumulative work
+E_AX, E_WEXT = 20, 21
+# open system: energy brought in by added and carried out by removed particles (booked by
+# the caller), and the dashpot and friction fractions the last step's dissipation was split
+# by (0, 0: none booked)
+E_ADDED, E_REMOVED, E_UD, E_UF = 22, 23, 24, 25
+# work the change of the time step does (booked by the caller)
+E_WDT = 26
+E_FIELDS = 28
 CHUNK = 256  # particles per parallel task (amortises the call of the row kernel)
 NBUF = 6  # force buffer columns: force, torque
 SCHUNK = 256  # particles per fused pair-and-update chunk of the serial path
@@ -90,10 +109,21 @@ R_EN, R_ET, R_DD, R_DF = 4, 5, 6, 7  # wall contacts
 R_BC, R_BM, R_BL, R_BF = 8, 9, 10, 11  # first halves of the works (this step's forces)
 R_AC, R_AM, R_AL, R_AF = 12, 13, 14, 15  # second halves (carried to the next step)
 R_PGNEXT, R_FAR, R_BAD = 16, 17, 18
-NRU = 19
+R_BX, R_AX = 19, 20  # the two halves of the external forces' work
+NRU = 21
+
+# per-particle shares of the energy sums at the last step of a call (``pe`` columns): the
+# shadow kinetic energies, the gravitational energy (periodic images included), the elastic
+# energy of the wall contacts, and the first (B) and second (A) halves of the works of the
+# contact, mass-damping, local-damping, fluid and external forces
+PE_KT, PE_KR, PE_PG, PE_EWN, PE_EWT = 0, 1, 2, 3, 4
+PE_BC, PE_BM, PE_BL, PE_BF, PE_BX = 5, 6, 7, 8, 9
+PE_AC, PE_AM, PE_AL, PE_AF, PE_AX = 10, 11, 12, 13, 14
+NPE = 15
 
 # status codes
 OK, NONFINITE, OVERLAP, ENERGY = 0, 1, 2, 3
+RENUMBER = 4  # not an error: the caller renumbers the particles and calls again
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -357,6 +387,84 @@ def pair_forces(
 
 
 @njit(cache=True, error_model="numpy")
+def _store_shares(
+    row,
+    mi,
+    ii,
+    mg,
+    xi,
+    imi,
+    vx0,
+    vy0,
+    vz0,
+    vx1,
+    vy1,
+    vz1,
+    wx0,
+    wy0,
+    wz0,
+    wx1,
+    wy1,
+    wz1,
+    cfx,
+    cfy,
+    cfz,
+    ctx,
+    cty,
+    ctz,
+    dfx,
+    dfy,
+    dfz,
+    lfx,
+    lfy,
+    lfz,
+    ltx,
+    lty,
+    ltz,
+    fe,
+    ewn,
+    ewt,
+    fpar,
+    ipar,
+):
+    """One particle's shares of the energy sums of :func:`_update_rows` (the same terms).
+
+    ``row``: its ``pe`` row; ``xi``, ``imi``: its position (before the drift) and periodic
+    image; the velocities before (0) and after (1) the kick; the contact, drag and local
+    damping forces and torques; ``fe`` its external force.
+    """
+    dt = fpar[0]
+    hdt = 0.5 * dt
+    am = fpar[4]
+    gx, gy, gz = fpar[1], fpar[2], fpar[3]
+    row[PE_KT] = 0.5 * mi * (vx0 * vx1 + vy0 * vy1 + vz0 * vz1)
+    row[PE_KR] = 0.5 * ii * (wx0 * wx1 + wy0 * wy1 + wz0 * wz1)
+    pg = -mg * (gx * xi[0] + gy * xi[1] + gz * xi[2])
+    for a in range(3):
+        if ipar[a] != 0:
+            pg -= mg * fpar[1 + a] * imi[a] * fpar[10 + a]
+    row[PE_PG] = pg
+    row[PE_EWN] = ewn
+    row[PE_EWT] = ewt
+    row[PE_BC] = hdt * (cfx * vx0 + cfy * vy0 + cfz * vz0 + ctx * wx0 + cty * wy0 + ctz * wz0)
+    row[PE_AC] = hdt * (cfx * vx1 + cfy * vy1 + cfz * vz1 + ctx * wx1 + cty * wy1 + ctz * wz1)
+    fmx = -am * mi * 0.5 * (vx0 + vx1)
+    fmy = -am * mi * 0.5 * (vy0 + vy1)
+    fmz = -am * mi * 0.5 * (vz0 + vz1)
+    tmx = -am * ii * 0.5 * (wx0 + wx1)
+    tmy = -am * ii * 0.5 * (wy0 + wy1)
+    tmz = -am * ii * 0.5 * (wz0 + wz1)
+    row[PE_BM] = hdt * (fmx * vx0 + fmy * vy0 + fmz * vz0 + tmx * wx0 + tmy * wy0 + tmz * wz0)
+    row[PE_AM] = hdt * (fmx * vx1 + fmy * vy1 + fmz * vz1 + tmx * wx1 + tmy * wy1 + tmz * wz1)
+    row[PE_BL] = hdt * (lfx * vx0 + lfy * vy0 + lfz * vz0 + ltx * wx0 + lty * wy0 + ltz * wz0)
+    row[PE_AL] = hdt * (lfx * vx1 + lfy * vy1 + lfz * vz1 + ltx * wx1 + lty * wy1 + ltz * wz1)
+    row[PE_BF] = hdt * (dfx * vx0 + dfy * vy0 + dfz * vz0)
+    row[PE_AF] = hdt * (dfx * vx1 + dfy * vy1 + dfz * vz1)
+    row[PE_BX] = hdt * (fe[0] * vx0 + fe[1] * vy0 + fe[2] * vz0)
+    row[PE_AX] = hdt * (fe[0] * vx1 + fe[1] * vy1 + fe[2] * vz1)
+
+
+@njit(cache=True, error_model="numpy")
 def _update_rows(
     i0,
     i1,
@@ -372,6 +480,8 @@ def _update_rows(
     image,
     xb,
     ufl,
+    fext,
+    pe,
     pbuf,
     wtype,
     wip,
@@ -393,12 +503,14 @@ def _update_rows(
     bad,
     red,
     wred,
+    store,
 ):
     """Gather, walls, body forces, damping and integration of particles ``i0 <= i < i1``.
 
     The chunk's sums go to ``red[0:NRU]`` and its wall forces to ``wred[wall]`` (see
     :func:`particle_update`); ``wcount[i]``, ``wfn[i]``: number of wall contacts of
-    particle ``i`` and the sum of their ``|F_n|``.
+    particle ``i`` and the sum of their ``|F_n|``. With ``store``, every particle's share
+    of the energy sums goes to ``pe[i]`` (``PE_*`` columns), for the open-system ledger.
     """
     nw = wtype.shape[0]
     nt = pbuf.shape[0]
@@ -411,6 +523,7 @@ def _update_rows(
     mu_f = fpar[14]
     olim = fpar[15]
     fluid = ipar[4] != 0
+    external = ipar[14] != 0
     c1 = 1.0 - 0.5 * am * dt
     c2 = 1.0 / (1.0 + 0.5 * am * dt)
     hdt = 0.5 * dt
@@ -439,6 +552,8 @@ def _update_rows(
     a_m = 0.0
     a_l = 0.0
     af = 0.0
+    bx = 0.0
+    ax_ = 0.0
     nfar = 0
     nbad = 0
     nbc = np.uint64(NBUF)
@@ -454,6 +569,8 @@ def _update_rows(
         tz = 0.0
         cnt = 0
         sfn = 0.0
+        ewn = 0.0  # elastic energy of this particle's wall contacts
+        ewt = 0.0
         # gather this particle's contact forces from the per-thread buffers, and clear them
         for t in range(np.uint64(nt)):
             fx += pbuf[t, i, 0]
@@ -468,6 +585,9 @@ def _update_rows(
             if nw > 0:
                 wcount[i] = 0
                 wfn[i] = 0.0
+            if store:
+                for c in range(NPE):
+                    pe[i, c] = 0.0
             continue
         code = OK
         ri = rad[i]
@@ -602,6 +722,8 @@ def _update_rows(
                 wred[wi, 2] += cfz
                 e_n += en
                 e_t += et
+                ewn += en
+                ewt += et
                 d_dash += dd
                 d_fric += df
                 cnt += 1
@@ -645,6 +767,10 @@ def _update_rows(
             fx += dfx
             fy += dfy
             fz += dfz
+        if external:
+            fx += fext[i, 0]
+            fy += fext[i, 1]
+            fz += fext[i, 2]
         lfx = 0.0
         lfy = 0.0
         lfz = 0.0
@@ -712,6 +838,50 @@ def _update_rows(
         if fluid:
             bf += hdt * (dfx * vx0 + dfy * vy0 + dfz * vz0)
             af += hdt * (dfx * vx1 + dfy * vy1 + dfz * vz1)
+        if external:
+            bx += hdt * (fext[i, 0] * vx0 + fext[i, 1] * vy0 + fext[i, 2] * vz0)
+            ax_ += hdt * (fext[i, 0] * vx1 + fext[i, 1] * vy1 + fext[i, 2] * vz1)
+        if store:
+            _store_shares(
+                pe[i],
+                mi,
+                ii,
+                mg,
+                x[i],
+                image[i],
+                vx0,
+                vy0,
+                vz0,
+                vx1,
+                vy1,
+                vz1,
+                wx0,
+                wy0,
+                wz0,
+                wx1,
+                wy1,
+                wz1,
+                cfx,
+                cfy,
+                cfz,
+                ctx,
+                cty,
+                ctz,
+                dfx,
+                dfy,
+                dfz,
+                lfx,
+                lfy,
+                lfz,
+                ltx,
+                lty,
+                ltz,
+                fext[i],
+                ewn,
+                ewt,
+                fpar,
+                ipar,
+            )
         x[i, 0] += vx1 * dt
         x[i, 1] += vy1 * dt
         x[i, 2] += vz1 * dt
@@ -743,6 +913,8 @@ def _update_rows(
     red[R_AM] = a_m
     red[R_AL] = a_l
     red[R_AF] = af
+    red[R_BX] = bx
+    red[R_AX] = ax_
     red[R_PGNEXT] = pg_next
     red[R_FAR] = nfar
     red[R_BAD] = nbad
@@ -762,6 +934,8 @@ def particle_update(
     image,
     xb,
     ufl,
+    fext,
+    pe,
     pbuf,
     wtype,
     wip,
@@ -783,6 +957,7 @@ def particle_update(
     bad,
     red,
     wred,
+    store,
 ):
     """Gather, walls, body forces, damping and integration of every particle (parallel).
 
@@ -812,6 +987,8 @@ def particle_update(
             image,
             xb,
             ufl,
+            fext,
+            pe,
             pbuf,
             wtype,
             wip,
@@ -833,27 +1010,8 @@ def particle_update(
             bad,
             red[c],
             wred[c],
+            store,
         )
-
-
-@njit(cache=True, error_model="numpy")
-def _permute_rows(a, perm, block):
-    """``a[q*block:(q+1)*block] = a_old[perm[q]*block:…]`` in place (2-D arrays)."""
-    old = a.copy()
-    for q in range(perm.shape[0]):
-        src = perm[q] * block
-        dst = q * block
-        for b in range(block):
-            for c in range(a.shape[1]):
-                a[dst + b, c] = old[src + b, c]
-
-
-@njit(cache=True, error_model="numpy")
-def _permute(a, perm):
-    """``a[q] = a_old[perm[q]]`` in place (1-D arrays)."""
-    old = a.copy()
-    for q in range(perm.shape[0]):
-        a[q] = old[perm[q]]
 
 
 @njit(cache=True, error_model="numpy")
@@ -889,69 +1047,42 @@ def _image_energy(mass, vol, fixed, image, fpar, ipar):
 
 @njit(cache=True, error_model="numpy")
 def _rebuild(
-    x,
-    v,
-    w,
-    rad,
-    mass,
-    inertia,
-    vol,
-    density,
-    fixed,
-    mat,
-    image,
-    xb,
-    ufl,
-    order,
-    ptr,
-    nbr,
-    ht,
-    hr,
-    wht,
-    whr,
-    whn,
-    lo,
-    length,
-    periodic,
-    skin,
-    sort,
-    par,
+    x, rad, fixed, image, xb, ptr, nbr, ht, hr, renum, lo, length, periodic, skin, sort, par
 ):
-    """New Verlet list (with the histories carried over), after renumbering if ``sort``.
+    """New Verlet list with the pair histories carried over, or a renumbering to apply first.
 
-    Returns ``(ptr, nbr, psh, ht, hr, pst, renumbered)``.
+    With ``sort``, when the particles are not in the order of their cells, nothing is built
+    and the cell order ``perm`` is returned (new row ``q`` is old row ``perm[q]``): the
+    caller renumbers every per-particle array
+    (:meth:`runout.dem.state.ParticleState.permute`) and calls again with ``renum``, the new
+    number of every old particle (empty: no renumbering since the old list), through which
+    the pair histories are carried.
+
+    Returns ``(ptr, nbr, psh, ht, hr, pst, perm, grid)``; ``perm`` is empty when the list
+    was built; ``grid = (box, nc, cell_start, cell_particles)`` is the cell grid it was
+    built from (:func:`runout.dem.neighbours.build_grid_box`).
     """
     n = x.shape[0]
     wrap_positions(x, image, lo, length, periodic)
-    nc, cell_of, cell_start, cell_particles = build_grid(x, rad, skin, lo, length, periodic)
-    new_of_old = np.empty(n, dtype=np.int64)
-    moved = False
+    nc, cell_of, cell_start, cell_particles, box = build_grid_box(
+        x, rad, skin, lo, length, periodic
+    )
     if sort:
         for q in range(n):
             if cell_particles[q] != q:
-                moved = True
-                break
-    if moved:
-        perm = cell_particles
-        for q in range(n):
-            new_of_old[perm[q]] = q
-        for a2 in (x, v, w, ufl):
-            _permute_rows(a2, perm, 1)
-        _permute_rows(image, perm, 1)
-        for a1 in (rad, mass, inertia, vol, density):
-            _permute(a1, perm)
-        _permute(fixed, perm)
-        _permute(mat, perm)
-        _permute(order, perm)
-        if n > 0 and wht.shape[0] > 0:
-            nsl = wht.shape[0] // n
-            for h in (wht, whr, whn):
-                _permute_rows(h, perm, nsl)
-        cell_of = cell_of[perm]
-        cell_particles = np.arange(n)
-    else:
-        for q in range(n):
-            new_of_old[q] = q
+                return (
+                    ptr,
+                    nbr,
+                    np.zeros(0, dtype=np.int8),
+                    ht,
+                    hr,
+                    np.zeros((0, 2)),
+                    cell_particles,
+                    (box, nc, cell_start, cell_particles),
+                )
+    new_of_old = renum
+    if renum.shape[0] == 0:
+        new_of_old = np.arange(n)
     nptr, nnbr, npsh = scan_pairs(
         x,
         rad,
@@ -974,7 +1105,16 @@ def _rebuild(
         xb[i, 0] = x[i, 0]
         xb[i, 1] = x[i, 1]
         xb[i, 2] = x[i, 2]
-    return nptr, nnbr, npsh, nht, nhr, np.zeros((np_, 2)), moved
+    return (
+        nptr,
+        nnbr,
+        npsh,
+        nht,
+        nhr,
+        np.zeros((np_, 2)),
+        np.zeros(0, dtype=np.int64),
+        (box, nc, cell_start, cell_particles),
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -993,6 +1133,8 @@ def advance(
     image,
     xb,
     ufl,
+    fext,
+    pe,
     order,
     ptr,
     nbr,
@@ -1019,10 +1161,12 @@ def advance(
     ebuf,
     wimp,
     winst,
+    wpeak,
     wcount,
     wfn,
     bad,
     status,
+    renum,
 ):
     """Run ``nsteps`` steps (see the module docstring).
 
@@ -1030,17 +1174,30 @@ def advance(
     6 rebuild count (out), 7 step count (out), 8 use the parallel kernels,
     9 ``ebuf`` holds the second halves of the last step's works, 10 number of threads
     (per-thread force buffers), 11 renumber the particles in cell order at rebuilds,
-    12 renumbering count (out).
+    12 renumbering count (kept by the caller), 13 steps of the caller's chunk already
+    taken before this call (the time stamp of the energies is ``fpar[19] + (ipar[13] +
+    it) dt``), 14 add the external forces ``fext``.
     ``fpar``: 0 dt, 1–3 gravity, 4 mass damping
     α, 5 local damping, 6 skin, 7–9 box origin, 10–12 box lengths, 13 fluid density,
     14 fluid viscosity, 15 overlap limit (fraction of the radius), 16 energy growth limit,
     17 reference energy, 18 reference gravitational energy, 19 start time, 20 kinetic
     energy of the particles moving with the fluid.
-    ``order[i]``: the user id of particle ``i`` (permuted with the particles).
+    ``order[i]``: the particle id of row ``i``. ``renum``: the new row of every old row
+    when the caller renumbered the particles since the last list was built (empty: none).
+
+    ``wimp``, ``winst``: impulse (cumulative) and force of the particles on every wall at
+    the last step; ``wpeak[wall, c]``: the largest force magnitude on the wall since
+    column ``c`` was last reset by the caller.
 
     On a blow-up ``status`` gets ``(code, step, particle, other particle)`` and the run
-    stops after that step. Returns the (possibly rebuilt) neighbour-list arrays
-    ``(ptr, nbr, psh, ht, hr, pst)``.
+    stops after that step. When spatial sorting finds the particles out of cell order at a
+    rebuild, the call returns before that step with ``status[0] = RENUMBER`` and the cell
+    order ``perm``: the caller permutes every per-particle array
+    (:class:`runout.dem.state.ParticleState`) and calls again for the remaining steps with
+    ``renum``. Returns the (possibly rebuilt) neighbour-list arrays, the requested
+    renumbering and the cell grid of the last list built in the call,
+    ``(ptr, nbr, psh, ht, hr, pst, perm, (box, nc, cell_start, cell_particles))``
+    (``perm`` empty when none; the grid's arrays empty when no list was built).
     """
     n = x.shape[0]
     nw = wtype.shape[0]
@@ -1053,6 +1210,9 @@ def advance(
     skin = fpar[6]
     olim = fpar[15]
     status[0] = OK
+    noperm = np.zeros(0, dtype=np.int64)
+    # the cell grid of the last list built in this call (empty: none built)
+    grid = (np.zeros((0, 3)), np.zeros(0, dtype=np.int64), noperm, noperm)
     par = ipar[8] != 0
     sort = ipar[11] != 0
     # per-thread force buffers (force, torque, contact count, Σ|F_n|), cleared by the gather
@@ -1084,29 +1244,19 @@ def advance(
                 flags[0] = True
     rolling = flags[0]
     for it in range(nsteps):
+        store = it == nsteps - 1  # per-particle energy shares at the last step
         if ipar[5] != 0:
-            ptr, nbr, psh, ht, hr, pst, moved = _rebuild(
+            nptr, nnbr, npsh, nht, nhr, npst, perm, ngrid = _rebuild(
                 x,
-                v,
-                w,
                 rad,
-                mass,
-                inertia,
-                vol,
-                density,
                 fixed,
-                mat,
                 image,
                 xb,
-                ufl,
-                order,
                 ptr,
                 nbr,
                 ht,
                 hr,
-                wht,
-                whr,
-                whn,
+                renum,
                 lo,
                 length,
                 periodic,
@@ -1114,9 +1264,16 @@ def advance(
                 sort,
                 par,
             )
-            if moved:
-                _inverse_masses(mass, inertia, rad, fixed, im, ia)
-                ipar[12] += 1
+            if perm.shape[0] > 0:
+                # renumbering needed: the caller permutes the particles and calls again
+                status[0] = RENUMBER
+                status[1] = ipar[7]
+                status[2] = -1
+                status[3] = -1
+                return ptr, nbr, psh, ht, hr, pst, perm, grid
+            ptr, nbr, psh, ht, hr, pst = nptr, nnbr, npsh, nht, nhr, npst
+            grid = ngrid
+            renum = noperm  # used up: later lists start from this one
             pg_img = _image_energy(mass, vol, fixed, image, fpar, ipar)
             ipar[5] = 0
             ipar[6] += 1
@@ -1156,6 +1313,8 @@ def advance(
                 image,
                 xb,
                 ufl,
+                fext,
+                pe,
                 pbuf,
                 wtype,
                 wip,
@@ -1177,6 +1336,7 @@ def advance(
                 bad,
                 redu,
                 wred,
+                store,
             )
         elif n > 0:
             # serial: rows of the half list and particle updates fused chunk by chunk —
@@ -1225,6 +1385,8 @@ def advance(
                     image,
                     xb,
                     ufl,
+                    fext,
+                    pe,
                     pbuf,
                     wtype,
                     wip,
@@ -1246,6 +1408,7 @@ def advance(
                     bad,
                     redu[ch],
                     wred[ch],
+                    store,
                 )
         # the chunks' sums, in chunk order (deterministic)
         e_n = 0.0
@@ -1280,21 +1443,29 @@ def advance(
             wimp[wi, 0] -= sx * dt
             wimp[wi, 1] -= sy * dt
             wimp[wi, 2] -= sz * dt
+            # the largest force magnitude so far (one column per reader, reset apart)
+            mag = math.sqrt(sx * sx + sy * sy + sz * sz)
+            for c in range(wpeak.shape[1]):
+                if mag > wpeak[wi, c]:
+                    wpeak[wi, c] = mag
         # works over the last step [t_{n−1}, t_n]: the carried second halves plus this
         # step's first halves (none before the first step)
         w_c = 0.0
         w_m = 0.0
         w_l = 0.0
         w_f = 0.0
+        w_x = 0.0
         if ipar[9] != 0:
             w_c = ebuf[E_AC] + tot[R_BC]
             w_m = ebuf[E_AM] + tot[R_BM]
             w_l = ebuf[E_AL] + tot[R_BL]
             w_f = ebuf[E_AF] + tot[R_BF]
+            w_x = ebuf[E_AX] + tot[R_BX]
         ebuf[E_AC] = tot[R_AC]
         ebuf[E_AM] = tot[R_AM]
         ebuf[E_AL] = tot[R_AL]
         ebuf[E_AF] = tot[R_AF]
+        ebuf[E_AX] = tot[R_AX]
         ipar[7] += 1
         ebuf[E_KT] = tot[R_KT]
         ebuf[E_KR] = tot[R_KR]
@@ -1308,17 +1479,34 @@ def advance(
         est_fric = abs(d_fric + tot[R_DF])
         ebuf[E_DEST] += d_dash + tot[R_DD] + d_fric + tot[R_DF]
         est = est_dash + est_fric
-        if est > 0.0:
-            ebuf[E_DDASH] += d_contact * est_dash / est
-            ebuf[E_DFRIC] += d_contact * est_fric / est
-        # (no dissipative contact in this step: what is left is integration error, e.g. at
-        # the start and end of elastic contacts, and stays in the energy-balance residual)
+        # the interval [t_{n−1}, t_n] belongs to the contacts of both its ends: when the
+        # last dissipative contact opened at t_n (no estimate now), the second half of its
+        # work at t_{n−1} and the release of its elastic energy are still its dissipation
+        sp_dash = est_dash
+        sp_fric = est_fric
+        if est == 0.0:
+            sp_dash = ebuf[E_SD]
+            sp_fric = ebuf[E_SF]
+        sp = sp_dash + sp_fric
+        ebuf[E_UD] = 0.0
+        ebuf[E_UF] = 0.0
+        if sp > 0.0:
+            ebuf[E_UD] = sp_dash / sp
+            ebuf[E_UF] = sp_fric / sp
+            ebuf[E_DDASH] += d_contact * sp_dash / sp
+            ebuf[E_DFRIC] += d_contact * sp_fric / sp
+        # (no dissipative contact at either end of the step: what is left is integration
+        # error, e.g. at the start and end of elastic contacts, and stays in the
+        # energy-balance residual)
+        ebuf[E_SD] = est_dash
+        ebuf[E_SF] = est_fric
         ebuf[E_EN] = e_n + en_w
         ebuf[E_ET] = e_t + et_w
         ebuf[E_DMASS] += -w_m
         ebuf[E_DLOCAL] += -w_l
         ebuf[E_WFLUID] += w_f
-        ebuf[E_TIME] = fpar[19] + it * dt  # time of this force evaluation
+        ebuf[E_WEXT] += w_x
+        ebuf[E_TIME] = fpar[19] + (ipar[13] + it) * dt  # time of this force evaluation
         ebuf[E_POS] = tot[R_KPOS] + el_new
         # blow-up checks
         if tot[R_BAD] > 0 or nover > 0:
@@ -1351,10 +1539,16 @@ def advance(
             status[1] = ipar[7]
             status[2] = who
             status[3] = other
-            return ptr, nbr, psh, ht, hr, pst
+            return ptr, nbr, psh, ht, hr, pst, noperm, grid
         # energy available: initial kinetic + elastic, gravity released up to x_{n+1}
         pg_next = tot[R_PGNEXT] + pg_img
-        avail = fpar[17] + max(0.0, fpar[18] - pg_next) + abs(ebuf[E_WFLUID]) + fpar[20]
+        avail = (
+            fpar[17]
+            + max(0.0, fpar[18] - pg_next)
+            + abs(ebuf[E_WFLUID])
+            + abs(ebuf[E_WEXT])
+            + fpar[20]
+        )
         if ebuf[E_POS] > fpar[16] * avail + 1e-300 and fpar[16] > 0.0:
             who = 0
             big = -1.0
@@ -1367,8 +1561,8 @@ def advance(
             status[1] = ipar[7]
             status[2] = who
             status[3] = -1
-            return ptr, nbr, psh, ht, hr, pst
+            return ptr, nbr, psh, ht, hr, pst, noperm, grid
         if tot[R_FAR] > 0:
             ipar[5] = 1
         ipar[9] = 1
-    return ptr, nbr, psh, ht, hr, pst
+    return ptr, nbr, psh, ht, hr, pst, noperm, grid
