@@ -9,21 +9,45 @@ halo) are touched, so a step costs what the flow covers.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
 from runout.depthavg import _bounds as B
+from runout.depthavg._accumulators import (
+    ACC_COURANT,
+    ACC_ENERGY_IN,
+    ACC_ENTRAINED,
+    ACC_INFLOW,
+    ACC_KINETIC,
+    ACC_LAMBDA,
+    ACC_MAX_SPEED,
+    ACC_OUTFLOW,
+    ACC_PEAK_KINETIC,
+    ACC_PEAK_SPEED,
+    ACC_SIZE,
+    ACC_STILL_STEPS,
+    ACC_THICK_SPEED,
+)
+from runout.depthavg._active import update_active
+from runout.depthavg._geometry import (
+    bed_curvature,
+    bend_flags,
+    cell_geometry,
+    copy_ghost_geometry,
+    face_beds,
+)
+from runout.depthavg._ghosts import fill_ghosts, fill_looped_flags, fill_looped_weights
+from runout.depthavg._inputs import add_inflows, entrain, inflow_rate
 from runout.depthavg._mass import (
     mass_update,
     mass_update_serial,
     outflow_factors,
     outflow_factors_serial,
 )
-from runout.depthavg._measures import bed_speed, measure_row, record_peak
-from runout.depthavg._reconstruct import CLOSED, CORE, LOOPED, OPEN, bed_at_face
+from runout.depthavg._measures import measure_row, record_peak
+from runout.depthavg._reconstruct import CORE
 from runout.depthavg._stage import (
     BUFFER_ROWS,
     prepare,
@@ -34,6 +58,34 @@ from runout.depthavg._stage import (
     window,
 )
 from runout.depthavg._twin import parallel_and_serial
+
+__all__ = [  # (the accumulator slots and update_active re-exported for the component)
+    "ACC_COURANT",
+    "ACC_ENERGY_IN",
+    "ACC_ENTRAINED",
+    "ACC_INFLOW",
+    "ACC_KINETIC",
+    "ACC_LAMBDA",
+    "ACC_MAX_SPEED",
+    "ACC_OUTFLOW",
+    "ACC_PEAK_KINETIC",
+    "ACC_PEAK_SPEED",
+    "ACC_SIZE",
+    "ACC_STILL_STEPS",
+    "ACC_THICK_SPEED",
+    "AT_REST",
+    "BUDGET",
+    "ENERGY_GROWTH",
+    "NON_FINITE",
+    "PARALLEL_MIN_CELLS",
+    "REACHED",
+    "Settings",
+    "advance",
+    "measure",
+    "record_peaks",
+    "record_peaks_serial",
+    "update_active",
+]
 
 PARALLEL_MIN_CELLS = 3000
 """On two or more threads, below this many active cells a step runs the serial twins.
@@ -48,21 +100,6 @@ NON_FINITE = 1
 ENERGY_GROWTH = 2
 AT_REST = 3
 BUDGET = 4
-
-# accumulator slots
-ACC_OUTFLOW = 0
-ACC_INFLOW = 1
-ACC_ENTRAINED = 2
-ACC_ENERGY_IN = 3
-ACC_PEAK_SPEED = 4
-ACC_COURANT = 5
-ACC_KINETIC = 6
-ACC_LAMBDA = 7
-ACC_MAX_SPEED = 8
-ACC_STILL_STEPS = 9
-ACC_PEAK_KINETIC = 10
-ACC_THICK_SPEED = 11
-ACC_SIZE = 12
 
 
 class Settings(NamedTuple):
@@ -116,210 +153,6 @@ S_STOP_FRACTION = 17
 S_THREADS = 18
 S_CURVATURE = 19
 S_TRACK = 20
-
-
-# -- geometry --------------------------------------------------------------------------
-@njit(cache=True)
-def face_beds(z, st, zfx, zfy, j0, j1):
-    """Beds at the X and Y faces of rows ``j0 <= j < j1``.
-
-    ``[0]``: the continuous bed at the face (a wall takes the open side's);
-    ``[1]``: the hydrostatic face bed, the higher of the two cells' limited linear
-    beds at the face (:func:`~runout.depthavg._reconstruct.bed_at_face`). Both are
-    static (rebuilt where entrainment lowers the bed), so the face loops only read them.
-    """
-    NY, NX = z.shape
-    for j in range(j0, j1):
-        for i in range(NX - 1):
-            im, ip = max(i - 1, 0), min(i + 2, NX - 1)
-            za, zb, zm, zp = z[j, i], z[j, i + 1], z[j, im], z[j, ip]
-            sa, sb, sm, sp = st[j, i], st[j, i + 1], st[j, im], st[j, ip]
-            zfx[0, j, i] = _continuous_face_bed(za, sa, zb, sb)
-            zfx[1, j, i] = max(
-                bed_at_face(za, sa, zm, sm, zb, sb, 1), bed_at_face(zb, sb, za, sa, zp, sp, -1)
-            )
-        if j + 1 < NY:
-            jm, jp = max(j - 1, 0), min(j + 2, NY - 1)
-            for i in range(NX):
-                za, zb, zm, zp = z[j, i], z[j + 1, i], z[jm, i], z[jp, i]
-                sa, sb, sm, sp = st[j, i], st[j + 1, i], st[jm, i], st[jp, i]
-                zfy[0, j, i] = _continuous_face_bed(za, sa, zb, sb)
-                zfy[1, j, i] = max(
-                    bed_at_face(za, sa, zm, sm, zb, sb, 1), bed_at_face(zb, sb, za, sa, zp, sp, -1)
-                )
-
-
-@njit(cache=True)
-def _continuous_face_bed(z0, s0, z1, s1):
-    """Mean bed of two cells; next to a wall, the open side's bed."""
-    a, b = s0 == CLOSED, s1 == CLOSED
-    if a and not b:
-        return z1
-    if b and not a:
-        return z0
-    return 0.5 * (z0 + z1)
-
-
-@njit(cache=True)
-def cell_geometry(z, st, dx, dy, c2, cth, gx, gy, j0, j1):
-    """Bed gradient and cos²θ of the cells of rows ``j0 <= j < j1``.
-
-    Central differences, one-sided next to closed nodes.
-    """
-    NY, NX = z.shape
-    for j in range(max(j0, 1), min(j1, NY - 1)):
-        for i in range(1, NX - 1):
-            if st[j, i] == CLOSED:
-                continue
-            w, e = st[j, i - 1] != CLOSED, st[j, i + 1] != CLOSED
-            if w and e:
-                sx = (z[j, i + 1] - z[j, i - 1]) / (2.0 * dx)
-            elif e:
-                sx = (z[j, i + 1] - z[j, i]) / dx
-            elif w:
-                sx = (z[j, i] - z[j, i - 1]) / dx
-            else:
-                sx = 0.0
-            s, n = st[j - 1, i] != CLOSED, st[j + 1, i] != CLOSED
-            if s and n:
-                sy = (z[j + 1, i] - z[j - 1, i]) / (2.0 * dy)
-            elif n:
-                sy = (z[j + 1, i] - z[j, i]) / dy
-            elif s:
-                sy = (z[j, i] - z[j - 1, i]) / dy
-            else:
-                sy = 0.0
-            gx[j, i] = sx
-            gy[j, i] = sy
-            c2[j, i] = 1.0 / (1.0 + sx * sx + sy * sy)
-            cth[j, i] = math.sqrt(c2[j, i])
-
-
-@njit(cache=True)
-def copy_ghost_geometry(arrays, ghosts, j0, j1):
-    """Every ghost of rows ``j0 <= j < j1`` takes its image's values of ``arrays``
-    (a tuple of float rasters: cos²θ, cosθ and the bed gradient, or the curvature)."""
-    gj, gi, sj, si = ghosts[0], ghosts[1], ghosts[2], ghosts[3]
-    for k in range(gj.size):
-        if gj[k] < j0 or gj[k] >= j1:
-            continue
-        for a in arrays:
-            a[gj[k], gi[k]] = a[sj[k], si[k]]
-
-
-@njit(cache=True)
-def _difference(a, b, sa, sb, spacing):
-    """Centred difference of a cell's neighbours ``a`` (behind) and ``b`` (ahead) of
-    status ``sa, sb``, divided by the distance between them; one-sided (from the cell's
-    own value, passed as the closed side) next to a closed node."""
-    if sa != CLOSED and sb != CLOSED:
-        return (b - a) / (2.0 * spacing)
-    return (b - a) / spacing
-
-
-@njit(cache=True)
-def bed_curvature(gx, gy, st, dx, dy, hxx, hxy, hyy, j0, j1):
-    """Second derivatives of the bed, rows ``j0 <= j < j1``, from the bed gradient.
-
-    Centred differences of the cell gradients of :func:`cell_geometry` (one-sided
-    next to closed nodes, zero between two closed ones): the stencil spans two cells
-    on each side, ``z_xx ≈ (z[i+2] − 2 z[i] + z[i−2]) / (2 dx)²``, which smooths the
-    noise of a DEM over 4 cells (20 m at 5 m) while resolving bends of larger radius.
-    ``hxy`` is the mean of the two mixed differences.
-    """
-    NY, NX = gx.shape
-    for j in range(max(j0, 1), min(j1, NY - 1)):
-        for i in range(1, NX - 1):
-            if st[j, i] == CLOSED:
-                continue
-            sw, se, ss, sn = st[j, i - 1], st[j, i + 1], st[j - 1, i], st[j + 1, i]
-            if sw == CLOSED and se == CLOSED:
-                xx, yx = 0.0, 0.0
-            else:
-                w = gx[j, i] if sw == CLOSED else gx[j, i - 1]
-                e = gx[j, i] if se == CLOSED else gx[j, i + 1]
-                xx = _difference(w, e, sw, se, dx)
-                w = gy[j, i] if sw == CLOSED else gy[j, i - 1]
-                e = gy[j, i] if se == CLOSED else gy[j, i + 1]
-                yx = _difference(w, e, sw, se, dx)
-            if ss == CLOSED and sn == CLOSED:
-                yy, xy = 0.0, 0.0
-            else:
-                s = gy[j, i] if ss == CLOSED else gy[j - 1, i]
-                n = gy[j, i] if sn == CLOSED else gy[j + 1, i]
-                yy = _difference(s, n, ss, sn, dy)
-                s = gx[j, i] if ss == CLOSED else gx[j - 1, i]
-                n = gx[j, i] if sn == CLOSED else gx[j + 1, i]
-                xy = _difference(s, n, ss, sn, dy)
-            hxx[j, i] = xx
-            hyy[j, i] = yy
-            hxy[j, i] = 0.5 * (xy + yx)
-
-
-@njit(cache=True)
-def bend_flags(gx, gy, bent, j0, j1):
-    """1 where a cell's bed gradient differs from one of its four neighbours' (0 on a
-    plane), rows ``j0 <= j < j1``: the re-projection of the inflow only runs there."""
-    NY, NX = gx.shape
-    for j in range(max(j0, 1), min(j1, NY - 1)):
-        for i in range(1, NX - 1):
-            a, b = gx[j, i], gy[j, i]
-            same = (
-                gx[j, i - 1] == a and gy[j, i - 1] == b
-                and gx[j, i + 1] == a and gy[j, i + 1] == b
-                and gx[j - 1, i] == a and gy[j - 1, i] == b
-                and gx[j + 1, i] == a and gy[j + 1, i] == b
-            )  # fmt: skip
-            bent[j, i] = 0 if same else 1
-
-
-# -- ghosts ----------------------------------------------------------------------------
-@njit(cache=True)
-def fill_ghosts(V, PX, PY, ghosts, j0, j1):
-    """Copy states into the open (outflow only) and looped ghost nodes of rows ``j0:j1``.
-
-    Only ghosts that a stage can read need to be current: those within the stencil
-    (two cells) of an active cell, so in the active rows widened by that much. A ghost
-    farther away may hold an old copy; it is refreshed before it can be read.
-    """
-    gj, gi, sj, si, gtype, nj, ni = ghosts
-    for k in range(gj.size):
-        a, b, c, d = gj[k], gi[k], sj[k], si[k]
-        if a < j0 or a >= j1:
-            continue
-        V[a, b] = V[c, d]
-        PX[a, b] = PX[c, d]
-        PY[a, b] = PY[c, d]
-        if gtype[k] == OPEN:
-            if PX[a, b] * ni[k] < 0.0:
-                PX[a, b] = 0.0
-            if PY[a, b] * nj[k] < 0.0:
-                PY[a, b] = 0.0
-
-
-@njit(cache=True)
-def fill_looped_flags(held, fac, ghosts):
-    """Looped ghosts carry the held flag and outflow factor of their image."""
-    gj, gi, sj, si, gtype, _, _ = ghosts
-    for k in range(gj.size):
-        if gtype[k] == LOOPED:
-            held[gj[k], gi[k]] = held[sj[k], si[k]]
-            fac[gj[k], gi[k]] = fac[sj[k], si[k]]
-
-
-@njit(cache=True)
-def fill_looped_weights(BX, BY, ghosts):
-    """Looped ghosts carry the hydrostatic weights of their image.
-
-    A ghost's own neighbours differ from its image's where a looped edge meets a wall
-    (a corner ghost is looped, its image's neighbour closed), so weights computed there
-    would give the two faces of a looped pair different fluxes and lose mass.
-    """
-    gj, gi, sj, si, gtype, _, _ = ghosts
-    for k in range(gj.size):
-        if gtype[k] == LOOPED:
-            BX[gj[k], gi[k]] = BX[sj[k], si[k]]
-            BY[gj[k], gi[k]] = BY[sj[k], si[k]]
 
 
 # -- whole-step helpers ----------------------------------------------------------------
@@ -403,94 +236,6 @@ def _record_peaks_kernel(
 record_peaks, record_peaks_serial = parallel_and_serial(_record_peaks_kernel)
 
 
-def _row_extents_kernel(V, lo, hi, ra, rb):
-    NY = V.shape[0]
-    for j in prange(NY):
-        a, b = hi[j], lo[j]
-        for i in range(lo[j], hi[j]):
-            if V[j, i] > 0.0:
-                a = min(a, i)
-                b = i + 1
-        ra[j] = a
-        rb[j] = b
-
-
-_row_extents, _row_extents_serial = parallel_and_serial(_row_extents_kernel)
-
-
-@njit(cache=True)
-def _occupy(ra, rb, j, i):
-    """Widen row ``j``'s occupied columns ``ra[j]:rb[j]`` to hold column ``i``."""
-    if ra[j] >= rb[j]:
-        ra[j] = i
-        rb[j] = i + 1
-    else:
-        ra[j] = min(ra[j], i)
-        rb[j] = max(rb[j], i + 1)
-
-
-@njit(cache=True)
-def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, ghosts, parallel=True, scan=True):
-    """Active columns: cells holding material, widened by ``halo`` in x and y.
-
-    Only the previous active columns can hold material, except inflow nodes, which
-    are added explicitly, and the looped ghosts of occupied cells (``ghosts``: the
-    layout's ghost table), so that the cells next to a ghost on the far side of a
-    looped edge, which receive what crosses it, are active too. With ``scan=False``
-    the occupied columns ``ra, rb`` were already measured (by the final stage of the
-    step, in the active rows only: the others, where nothing can be, are cleared
-    here). ``bounds`` = (first row, last row + 1, jmin, jmax, imin, imax, active cell
-    count, then the window touched since the fields were last written: row from, row
-    to, column from, column to).
-    """
-    NY = V.shape[0]
-    if scan and parallel:
-        _row_extents(V, lo, hi, ra, rb)
-    elif scan:
-        _row_extents_serial(V, lo, hi, ra, rb)
-    else:
-        for j in range(NY):
-            if j < bounds[B.ROW_FIRST] or j >= bounds[B.ROW_END]:
-                ra[j] = 0
-                rb[j] = 0
-    gj, gi, sj, si, gtype = ghosts[0], ghosts[1], ghosts[2], ghosts[3], ghosts[4]
-    for m in range(gj.size):
-        if gtype[m] == LOOPED and V[sj[m], si[m]] > 0.0:
-            _occupy(ra, rb, gj[m], gi[m])
-    nj, ni = inflow[0], inflow[1]
-    for m in range(nj.size):
-        if V[nj[m], ni[m]] > 0.0:
-            _occupy(ra, rb, nj[m], ni[m])
-    jmin, jmax, imin, imax = bounds[B.JMIN], bounds[B.JMAX], bounds[B.IMIN], bounds[B.IMAX]
-    for j in range(NY):
-        a, b = 1 << 60, -1
-        for k in range(max(0, j - halo), min(NY, j + halo + 1)):
-            if ra[k] < rb[k]:
-                a = min(a, ra[k])
-                b = max(b, rb[k])
-        if b < 0 or j < jmin or j >= jmax:
-            lo[j] = 0
-            hi[j] = 0
-        else:
-            lo[j] = max(imin, a - halo)
-            hi[j] = min(imax, b + halo)
-    first, last, count = -1, -1, 0
-    for j in range(NY):
-        if lo[j] < hi[j]:
-            if first < 0:
-                first = j
-            last = j + 1
-            count += hi[j] - lo[j]
-            bounds[B.WIN_I0] = min(bounds[B.WIN_I0], lo[j])
-            bounds[B.WIN_I1] = max(bounds[B.WIN_I1], hi[j])
-    if first >= 0:
-        bounds[B.WIN_J0] = min(bounds[B.WIN_J0], first)
-        bounds[B.WIN_J1] = max(bounds[B.WIN_J1], last)
-    bounds[B.ROW_FIRST] = max(first, 0)
-    bounds[B.ROW_END] = max(last, 0)
-    bounds[B.CELLS] = count
-
-
 @njit(cache=True)
 def _row_max(values, r0, r1):
     """Largest of ``values[r0:r1]`` (non-negative measures; 0 for no rows)."""
@@ -498,91 +243,6 @@ def _row_max(values, r0, r1):
     for j in range(r0, r1):
         top = max(top, values[j])
     return top
-
-
-@njit(cache=True)
-def inflow_rate(state, c2, inflow, g, dx, dy):
-    """CFL rate of the inflow nodes (they may lie outside the measured cells)."""
-    V, PX, PY = state
-    nj, ni = inflow[0], inflow[1]
-    lam = 0.0
-    for m in range(nj.size):
-        v = V[nj[m], ni[m]]
-        if v > 0.0:
-            cc = c2[nj[m], ni[m]]
-            a = math.sqrt(g * cc * cc * v)
-            lam = max(
-                lam, (abs(PX[nj[m], ni[m]]) / v + a) / dx + (abs(PY[nj[m], ni[m]]) / v + a) / dy
-            )
-    return lam
-
-
-# -- sources ---------------------------------------------------------------------------
-@njit(cache=True)
-def hydrograph_volume(times, q, n, t0, t1):
-    """Exact ∫ Q dt over ``[t0, t1]`` of a piecewise-linear hydrograph (zero outside)."""
-    total = 0.0
-    for k in range(n - 1):
-        a = max(t0, times[k])
-        b = min(t1, times[k + 1])
-        if b <= a:
-            continue
-        span = times[k + 1] - times[k]
-        qa = q[k] + (q[k + 1] - q[k]) * (a - times[k]) / span
-        qb = q[k] + (q[k + 1] - q[k]) * (b - times[k]) / span
-        total += 0.5 * (qa + qb) * (b - a)
-    return total
-
-
-@njit(cache=True)
-def add_inflows(V, z, c2, inflow, t0, t1, cell_area, zmin, acc):
-    """Add the volume of each hydrograph over ``[t0, t1]`` evenly to its nodes."""
-    nj, ni, offsets, times, q, lengths = inflow
-    for k in range(lengths.size):
-        vol = hydrograph_volume(times[k], q[k], lengths[k], t0, t1)
-        if vol <= 0.0:
-            continue
-        count = offsets[k + 1] - offsets[k]
-        dv = vol / (count * cell_area)
-        for m in range(offsets[k], offsets[k + 1]):
-            V[nj[m], ni[m]] += dv
-            # potential energy the added volume brings: height above zmin plus the
-            # pressure head of the column it joins (generously, the full depth)
-            head = z[nj[m], ni[m]] - zmin + c2[nj[m], ni[m]] * V[nj[m], ni[m]]
-            acc[ACC_ENERGY_IN] += 2.0 * dv * cell_area * head
-        acc[ACC_INFLOW] += vol
-
-
-@njit(cache=True)
-def entrain(state, z, erodible, c2, cth, gx, gy, st, lo, hi, dt, coefficient, thr, zmin):
-    """McDougall & Hungr (2005) growth ``dh/dt = E_s h |w|`` limited by the erodible layer.
-
-    The eroded bed-normal thickness ``dh`` joins the flow at rest (volume per map
-    area ``dh / cosθ``) and lowers the bed by the same vertical amount. Returns the
-    entrained volume per unit map area summed over cells, and that volume times its
-    height above ``zmin``.
-    """
-    V, PX, PY = state
-    total = 0.0
-    energy = 0.0
-    for j in range(V.shape[0]):
-        for i in range(lo[j], hi[j]):
-            if st[j, i] != CORE or erodible[j, i] <= 0.0:
-                continue
-            h = V[j, i] * cth[j, i]
-            if h < thr:
-                continue
-            w = bed_speed(V[j, i], PX[j, i], PY[j, i], gx[j, i], gy[j, i])
-            dh = min(erodible[j, i], coefficient * h * w * dt)
-            if dh <= 0.0:
-                continue
-            dv = dh / cth[j, i]
-            V[j, i] += dv
-            z[j, i] -= dv
-            erodible[j, i] -= dh
-            total += dv
-            energy += 2.0 * dv * (z[j, i] - zmin + c2[j, i] * V[j, i])
-    return total, energy
 
 
 # -- one step and the loop -------------------------------------------------------------

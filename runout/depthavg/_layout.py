@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from landlab import NodeStatus, RasterModelGrid
 
-from runout.depthavg._driver import (
+from runout.depthavg._geometry import (
     bed_curvature,
     bend_flags,
     cell_geometry,
@@ -125,10 +125,10 @@ class Geometry:
 
     ``zfx`` and ``zfy`` hold per X and Y face the continuous and the hydrostatic face
     bed (first axis: two planes, so that the face loops read them contiguously; see
-    :func:`~runout.depthavg._driver.face_beds`). ``hxx, hxy, hyy`` are the second
-    derivatives of the bed (1/m; :func:`~runout.depthavg._driver.bed_curvature`),
+    :func:`~runout.depthavg._geometry.face_beds`). ``hxx, hxy, hyy`` are the second
+    derivatives of the bed (1/m; :func:`~runout.depthavg._geometry.bed_curvature`),
     ``bent`` flags the cells whose gradient differs from a neighbour's
-    (:func:`~runout.depthavg._driver.bend_flags`).
+    (:func:`~runout.depthavg._geometry.bend_flags`).
     """
 
     z: np.ndarray
