@@ -62,406 +62,74 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 from numba import njit, prange
 
-from runout.dem.contacts import (
-    FASTMATH,
-    contact_law,
-    rolling_law,
-    rotate_spring,
-    rotate_spring_dx,
+from runout.dem._layout import (
+    CHUNK,
+    E_AC,
+    E_AF,
+    E_AL,
+    E_AM,
+    E_AX,
+    E_DDASH,
+    E_DEST,
+    E_DFRIC,
+    E_DLOCAL,
+    E_DMASS,
+    E_EN,
+    E_ET,
+    E_FIELDS,
+    E_KR,
+    E_KT,
+    E_PG,
+    E_POS,
+    E_SD,
+    E_SF,
+    E_TIME,
+    E_UD,
+    E_UF,
+    E_WEXT,
+    E_WFLUID,
+    ENERGY,
+    NBUF,
+    NONFINITE,
+    NPE,
+    NRP,
+    NRU,
+    OK,
+    OVERLAP,
+    R_AC,
+    R_AF,
+    R_AL,
+    R_AM,
+    R_AX,
+    R_BAD,
+    R_BC,
+    R_BF,
+    R_BL,
+    R_BM,
+    R_BX,
+    R_DD,
+    R_DF,
+    R_EN,
+    R_ET,
+    R_FAR,
+    R_KPOS,
+    R_KR,
+    R_KT,
+    R_PG,
+    R_PGNEXT,
+    RENUMBER,
+    SCHUNK,
 )
-from runout.dem.neighbours import build_grid_box, scan_pairs, transfer_history, wrap_positions
+from runout.dem._pairs import _pair_rows, pair_forces
+from runout.dem._rebuild import _rebuild
+from runout.dem._reductions import _image_energy, _inverse_masses, _store_shares
+from runout.dem.contacts import contact_law, rolling_law, rotate_spring
 from runout.dem.walls import wall_contacts
 
 __all__ = ["E_FIELDS", "advance", "pair_forces", "particle_update"]
-
-# ebuf layout
-E_KT, E_KR, E_PG, E_EN, E_ET = 0, 1, 2, 3, 4
-E_DDASH, E_DFRIC, E_DMASS, E_DLOCAL, E_WFLUID = 5, 6, 7, 8, 9
-E_TIME, E_POS, E_OVER, E_DEST = 10, 11, 12, 13
-# second halves of the trapezoidal works (contact, mass damping, local damping, fluid) of
-# the last step, carried to the next one
-E_AC, E_AM, E_AL, E_AF = 14, 15, 16, 17
-# the dashpot and friction estimates of the last step (they split the dissipation of the
-# next step when that one has no dissipative contact left: a contact that just opened)
-E_SD, E_SF = 18, 19
-# external forces: the carried second half of their work, and their cumulative work
-E_AX, E_WEXT = 20, 21
-# open system: energy brought in by added and carried out by removed particles (booked by
-# the caller), and the dashpot and friction fractions the last step's dissipation was split
-# by (0, 0: none booked)
-E_ADDED, E_REMOVED, E_UD, E_UF = 22, 23, 24, 25
-# work the change of the time step does (booked by the caller)
-E_WDT = 26
-E_FIELDS = 28
-CHUNK = 256  # particles per parallel task (amortises the call of the row kernel)
-NBUF = 6  # force buffer columns: force, torque
-SCHUNK = 256  # particles per fused pair-and-update chunk of the serial path
-# per-chunk sums of the pair kernel: elastic normal, tangential energy, dashpot and
-# friction work, overlaps above the limit
-NRP = 5
-# per-chunk sums of the particle kernel
-R_KT, R_KR, R_PG, R_KPOS = 0, 1, 2, 3
-R_EN, R_ET, R_DD, R_DF = 4, 5, 6, 7  # wall contacts
-R_BC, R_BM, R_BL, R_BF = 8, 9, 10, 11  # first halves of the works (this step's forces)
-R_AC, R_AM, R_AL, R_AF = 12, 13, 14, 15  # second halves (carried to the next step)
-R_PGNEXT, R_FAR, R_BAD = 16, 17, 18
-R_BX, R_AX = 19, 20  # the two halves of the external forces' work
-NRU = 21
-
-# per-particle shares of the energy sums at the last step of a call (``pe`` columns): the
-# shadow kinetic energies, the gravitational energy (periodic images included), the elastic
-# energy of the wall contacts, and the first (B) and second (A) halves of the works of the
-# contact, mass-damping, local-damping, fluid and external forces
-PE_KT, PE_KR, PE_PG, PE_EWN, PE_EWT = 0, 1, 2, 3, 4
-PE_BC, PE_BM, PE_BL, PE_BF, PE_BX = 5, 6, 7, 8, 9
-PE_AC, PE_AM, PE_AL, PE_AF, PE_AX = 10, 11, 12, 13, 14
-NPE = 15
-
-# status codes
-OK, NONFINITE, OVERLAP, ENERGY = 0, 1, 2, 3
-RENUMBER = 4  # not an error: the caller renumbers the particles and calls again
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _pair_rows(
-    i0,
-    i1,
-    x,
-    v,
-    w,
-    rad,
-    im,
-    ia,
-    mat,
-    ptr,
-    nbr,
-    psh,
-    shtab,
-    ht,
-    hr,
-    fb,
-    pst,
-    pp,
-    dt,
-    olim,
-    rolling,
-    red,
-):
-    """Forces of the pairs of rows ``i0 <= i < i1`` of the half list.
-
-    Sums into the force buffer ``fb[i]`` (force, torque) and the chunk's totals
-    ``red[0:5]``; ``pst[k] = (overlap, normal force)`` of pair ``k``. The branch vector of
-    pair ``k`` is ``x_i − x_j + shtab[psh[k]]`` (its periodic image, fixed between
-    rebuilds: :func:`runout.dem.neighbours.scan_pairs`).
-    """
-    e_n = 0.0
-    e_t = 0.0
-    d_dash = 0.0
-    d_fric = 0.0
-    nbad = 0
-    # unsigned indices throughout: Numba then omits the negative-index wraparound test of
-    # every array access (a fifth of the kernel's time)
-    one = np.uint64(1)
-    for i in range(np.uint64(i0), np.uint64(i1)):
-        xi0 = x[i, 0]
-        xi1 = x[i, 1]
-        xi2 = x[i, 2]
-        vi0 = v[i, 0]
-        vi1 = v[i, 1]
-        vi2 = v[i, 2]
-        wi0 = w[i, 0]
-        wi1 = w[i, 1]
-        wi2 = w[i, 2]
-        ri = rad[i]
-        imi = im[i]
-        iai = ia[i]
-        mi_ = np.uint64(mat[i])
-        sfx = 0.0
-        sfy = 0.0
-        sfz = 0.0
-        stx = 0.0
-        sty = 0.0
-        stz = 0.0
-        for k in range(np.uint64(ptr[i]), np.uint64(ptr[i + one])):
-            j = np.uint64(nbr[k])
-            c = np.uint64(psh[k])
-            dx = xi0 - x[j, 0]
-            dy = xi1 - x[j, 1]
-            dz = xi2 - x[j, 2]
-            if c != np.uint64(13):  # a periodic image (rare: the branch is cheaper than the add)
-                dx += shtab[c, 0]
-                dy += shtab[c, 1]
-                dz += shtab[c, 2]
-            rj = rad[j]
-            rs = ri + rj
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= rs * rs:
-                pst[k, 0] = 0.0
-                pst[k, 1] = 0.0
-                ht[k, 0] = 0.0
-                ht[k, 1] = 0.0
-                ht[k, 2] = 0.0
-                if rolling:
-                    hr[k, 0] = 0.0
-                    hr[k, 1] = 0.0
-                    hr[k, 2] = 0.0
-                continue
-            # the square root and the two divisions below are independent of each other
-            q = 1.0 / r2
-            r = math.sqrt(r2)
-            inv = r * q
-            # the tangential spring, rotated with the contact (needs no unit normal)
-            hx, hy, hz = rotate_spring_dx(ht[k, 0], ht[k, 1], ht[k, 2], dx, dy, dz, r2, q)
-            nx = dx * inv
-            ny = dy * inv
-            nz = dz * inv
-            delta = rs - r
-            # m* = 1/(1/m_i + 1/m_j) and R* = R_i R_j/(R_i + R_j) with one division
-            # (1/m = 0 for a fixed particle)
-            si = imi + im[j]
-            dinv = 1.0 / (rs * si)
-            meff = rs * dinv
-            rstar = ri * rj * si * dinv
-            sm = math.sqrt(meff)
-            # relative velocity of the contact points: (v_i − v_j) − (R_i ω_i + R_j ω_j) × n
-            sx = ri * wi0 + rj * w[j, 0]
-            sy = ri * wi1 + rj * w[j, 1]
-            sz = ri * wi2 + rj * w[j, 2]
-            vx = vi0 - v[j, 0] - (sy * nz - sz * ny)
-            vy = vi1 - v[j, 1] - (sz * nx - sx * nz)
-            vz = vi2 - v[j, 2] - (sx * ny - sy * nx)
-            mj_ = np.uint64(mat[j])
-            fx, fy, fz, cx, cy, cz, fn, afn, kt, en, et, dd, df, hx, hy, hz = contact_law(
-                pp[mi_, mj_, 0],
-                pp[mi_, mj_, 1],
-                pp[mi_, mj_, 2],
-                pp[mi_, mj_, 5],
-                pp[mi_, mj_, 9],
-                pp[mi_, mj_, 10],
-                pp[mi_, mj_, 11],
-                pp[mi_, mj_, 12],
-                pp[mi_, mj_, 13],
-                delta,
-                nx,
-                ny,
-                nz,
-                vx,
-                vy,
-                vz,
-                rstar,
-                sm,
-                hx,
-                hy,
-                hz,
-                dt,
-            )
-            ht[k, 0] = hx
-            ht[k, 1] = hy
-            ht[k, 2] = hz
-            mx = 0.0
-            my = 0.0
-            mz = 0.0
-            if rolling and pp[mi_, mj_, 6] > 0.0:
-                mx, my, mz, er, ddr, dfr, ax, ay, az = rolling_law(
-                    hr[k, 0],
-                    hr[k, 1],
-                    hr[k, 2],
-                    nx,
-                    ny,
-                    nz,
-                    wi0 - w[j, 0],
-                    wi1 - w[j, 1],
-                    wi2 - w[j, 2],
-                    kt,
-                    rstar,
-                    1.0 / (iai + ia[j]),
-                    afn,
-                    pp[mi_, mj_, 6],
-                    pp[mi_, mj_, 7],
-                    pp[mi_, mj_, 8],
-                    dt,
-                )
-                hr[k, 0] = ax
-                hr[k, 1] = ay
-                hr[k, 2] = az
-                et += er
-                dd += ddr
-                df += dfr
-            # accumulate: i in registers, j into this thread's buffer
-            sfx += fx
-            sfy += fy
-            sfz += fz
-            stx += mx - ri * cx
-            sty += my - ri * cy
-            stz += mz - ri * cz
-            fb[j, 0] -= fx
-            fb[j, 1] -= fy
-            fb[j, 2] -= fz
-            fb[j, 3] -= rj * cx + mx
-            fb[j, 4] -= rj * cy + my
-            fb[j, 5] -= rj * cz + mz
-            pst[k, 0] = delta
-            pst[k, 1] = fn
-            e_n += en
-            e_t += et
-            d_dash += dd
-            d_fric += df
-            if delta > olim * min(ri, rj):
-                nbad += 1
-        fb[i, 0] += sfx
-        fb[i, 1] += sfy
-        fb[i, 2] += sfz
-        fb[i, 3] += stx
-        fb[i, 4] += sty
-        fb[i, 5] += stz
-    red[0] = e_n
-    red[1] = e_t
-    red[2] = d_dash
-    red[3] = d_fric
-    red[4] = nbad
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def pair_forces(
-    x,
-    v,
-    w,
-    rad,
-    im,
-    ia,
-    mat,
-    ptr,
-    nbr,
-    psh,
-    shtab,
-    ht,
-    hr,
-    pbuf,
-    pst,
-    pp,
-    dt,
-    olim,
-    rolling,
-    red,
-):
-    """Forces of all listed pairs, accumulated into the per-thread buffers ``pbuf[t, i]``.
-
-    Parallel over chunks of ``CHUNK`` rows. ``pst[k]``: overlap and normal force of pair
-    ``k`` (0 for open pairs, whose history is cleared); ``shtab[psh[k]]``: its periodic
-    image shift. Chunk ``c``'s sums go to ``red[c, 0:5]``: elastic
-    normal and tangential energy, dashpot and friction work, and the number of overlaps
-    above ``olim`` times the smaller radius. ``im``, ``ia``: inverse mass and inverse
-    rolling inertia ``1/(I + m R²)`` of every particle, 0 for fixed ones.
-    """
-    n = x.shape[0]
-    for c in prange((n + CHUNK - 1) // CHUNK):
-        i0 = np.int64(c) * CHUNK
-        _pair_rows(
-            i0,
-            min(np.int64(n), i0 + CHUNK),
-            x,
-            v,
-            w,
-            rad,
-            im,
-            ia,
-            mat,
-            ptr,
-            nbr,
-            psh,
-            shtab,
-            ht,
-            hr,
-            pbuf[numba.get_thread_id()],
-            pst,
-            pp,
-            dt,
-            olim,
-            rolling,
-            red[c],
-        )
-
-
-@njit(cache=True, error_model="numpy")
-def _store_shares(
-    row,
-    mi,
-    ii,
-    mg,
-    xi,
-    imi,
-    vx0,
-    vy0,
-    vz0,
-    vx1,
-    vy1,
-    vz1,
-    wx0,
-    wy0,
-    wz0,
-    wx1,
-    wy1,
-    wz1,
-    cfx,
-    cfy,
-    cfz,
-    ctx,
-    cty,
-    ctz,
-    dfx,
-    dfy,
-    dfz,
-    lfx,
-    lfy,
-    lfz,
-    ltx,
-    lty,
-    ltz,
-    fe,
-    ewn,
-    ewt,
-    fpar,
-    ipar,
-):
-    """One particle's shares of the energy sums of :func:`_update_rows` (the same terms).
-
-    ``row``: its ``pe`` row; ``xi``, ``imi``: its position (before the drift) and periodic
-    image; the velocities before (0) and after (1) the kick; the contact, drag and local
-    damping forces and torques; ``fe`` its external force.
-    """
-    dt = fpar[0]
-    hdt = 0.5 * dt
-    am = fpar[4]
-    gx, gy, gz = fpar[1], fpar[2], fpar[3]
-    row[PE_KT] = 0.5 * mi * (vx0 * vx1 + vy0 * vy1 + vz0 * vz1)
-    row[PE_KR] = 0.5 * ii * (wx0 * wx1 + wy0 * wy1 + wz0 * wz1)
-    pg = -mg * (gx * xi[0] + gy * xi[1] + gz * xi[2])
-    for a in range(3):
-        if ipar[a] != 0:
-            pg -= mg * fpar[1 + a] * imi[a] * fpar[10 + a]
-    row[PE_PG] = pg
-    row[PE_EWN] = ewn
-    row[PE_EWT] = ewt
-    row[PE_BC] = hdt * (cfx * vx0 + cfy * vy0 + cfz * vz0 + ctx * wx0 + cty * wy0 + ctz * wz0)
-    row[PE_AC] = hdt * (cfx * vx1 + cfy * vy1 + cfz * vz1 + ctx * wx1 + cty * wy1 + ctz * wz1)
-    fmx = -am * mi * 0.5 * (vx0 + vx1)
-    fmy = -am * mi * 0.5 * (vy0 + vy1)
-    fmz = -am * mi * 0.5 * (vz0 + vz1)
-    tmx = -am * ii * 0.5 * (wx0 + wx1)
-    tmy = -am * ii * 0.5 * (wy0 + wy1)
-    tmz = -am * ii * 0.5 * (wz0 + wz1)
-    row[PE_BM] = hdt * (fmx * vx0 + fmy * vy0 + fmz * vz0 + tmx * wx0 + tmy * wy0 + tmz * wz0)
-    row[PE_AM] = hdt * (fmx * vx1 + fmy * vy1 + fmz * vz1 + tmx * wx1 + tmy * wy1 + tmz * wz1)
-    row[PE_BL] = hdt * (lfx * vx0 + lfy * vy0 + lfz * vz0 + ltx * wx0 + lty * wy0 + ltz * wz0)
-    row[PE_AL] = hdt * (lfx * vx1 + lfy * vy1 + lfz * vz1 + ltx * wx1 + lty * wy1 + ltz * wz1)
-    row[PE_BF] = hdt * (dfx * vx0 + dfy * vy0 + dfz * vz0)
-    row[PE_AF] = hdt * (dfx * vx1 + dfy * vy1 + dfz * vz1)
-    row[PE_BX] = hdt * (fe[0] * vx0 + fe[1] * vy0 + fe[2] * vz0)
-    row[PE_AX] = hdt * (fe[0] * vx1 + fe[1] * vy1 + fe[2] * vz1)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1012,109 +680,6 @@ def particle_update(
             wred[c],
             store,
         )
-
-
-@njit(cache=True, error_model="numpy")
-def _inverse_masses(mass, inertia, rad, fixed, im, ia):
-    """``1/m`` and ``1/(I + m R²)`` of every particle, 0 for fixed ones."""
-    for i in range(mass.shape[0]):
-        if fixed[i]:
-            im[i] = 0.0
-            ia[i] = 0.0
-        else:
-            im[i] = 1.0 / mass[i]
-            ia[i] = 1.0 / (inertia[i] + mass[i] * rad[i] * rad[i])
-
-
-@njit(cache=True, error_model="numpy")
-def _image_energy(mass, vol, fixed, image, fpar, ipar):
-    """Gravitational energy ``−Σ (m − ρ_f V) g·(k L)`` of the periodic images ``k``."""
-    e = 0.0
-    if ipar[0] == 0 and ipar[1] == 0 and ipar[2] == 0:
-        return e
-    rho_f = fpar[13] if ipar[4] != 0 else 0.0
-    for i in range(mass.shape[0]):
-        if fixed[i]:
-            continue
-        mg = mass[i] - rho_f * vol[i]
-        e -= mg * (
-            fpar[1] * image[i, 0] * fpar[10]
-            + fpar[2] * image[i, 1] * fpar[11]
-            + fpar[3] * image[i, 2] * fpar[12]
-        )
-    return e
-
-
-@njit(cache=True, error_model="numpy")
-def _rebuild(
-    x, rad, fixed, image, xb, ptr, nbr, ht, hr, renum, lo, length, periodic, skin, sort, par
-):
-    """New Verlet list with the pair histories carried over, or a renumbering to apply first.
-
-    With ``sort``, when the particles are not in the order of their cells, nothing is built
-    and the cell order ``perm`` is returned (new row ``q`` is old row ``perm[q]``): the
-    caller renumbers every per-particle array
-    (:meth:`runout.dem.state.ParticleState.permute`) and calls again with ``renum``, the new
-    number of every old particle (empty: no renumbering since the old list), through which
-    the pair histories are carried.
-
-    Returns ``(ptr, nbr, psh, ht, hr, pst, perm, grid)``; ``perm`` is empty when the list
-    was built; ``grid = (box, nc, cell_start, cell_particles)`` is the cell grid it was
-    built from (:func:`runout.dem.neighbours.build_grid_box`).
-    """
-    n = x.shape[0]
-    wrap_positions(x, image, lo, length, periodic)
-    nc, cell_of, cell_start, cell_particles, box = build_grid_box(
-        x, rad, skin, lo, length, periodic
-    )
-    if sort:
-        for q in range(n):
-            if cell_particles[q] != q:
-                return (
-                    ptr,
-                    nbr,
-                    np.zeros(0, dtype=np.int8),
-                    ht,
-                    hr,
-                    np.zeros((0, 2)),
-                    cell_particles,
-                    (box, nc, cell_start, cell_particles),
-                )
-    new_of_old = renum
-    if renum.shape[0] == 0:
-        new_of_old = np.arange(n)
-    nptr, nnbr, npsh = scan_pairs(
-        x,
-        rad,
-        fixed,
-        skin,
-        length,
-        periodic,
-        nc,
-        cell_of,
-        cell_start,
-        cell_particles,
-        sort,
-        par,
-    )
-    np_ = nnbr.shape[0]
-    nht = np.empty((np_, 3))
-    nhr = np.empty((np_, 3))
-    transfer_history(ptr, nbr, ht, hr, new_of_old, nptr, nnbr, nht, nhr)
-    for i in range(n):
-        xb[i, 0] = x[i, 0]
-        xb[i, 1] = x[i, 1]
-        xb[i, 2] = x[i, 2]
-    return (
-        nptr,
-        nnbr,
-        npsh,
-        nht,
-        nhr,
-        np.zeros((np_, 2)),
-        np.zeros(0, dtype=np.int64),
-        (box, nc, cell_start, cell_particles),
-    )
 
 
 @njit(cache=True, error_model="numpy")

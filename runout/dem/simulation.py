@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from runout.dem import engine
-from runout.dem.engine import (
+from runout.dem._layout import (
     E_AC,
     E_ADDED,
     E_AF,
@@ -50,6 +50,7 @@ from runout.dem.engine import (
     PE_KR,
     PE_KT,
     PE_PG,
+    RENUMBER,
 )
 from runout.dem.errors import InstabilityError
 from runout.dem.fluid import Fluid
@@ -1293,7 +1294,7 @@ class Simulation:
             pairs = out[:6]
             if p is self._p and out[7][1].size:  # a list was built: keep its grid
                 self._last_grid = (*out[7], p.n)
-            if status[0] != engine.RENUMBER:
+            if status[0] != RENUMBER:
                 return pairs
             perm = out[6]
             new_of_old = np.empty(p.n, dtype=np.int64)

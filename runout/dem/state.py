@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runout.dem.engine import NPE
+from runout.dem._layout import NPE
 from runout.dem.walls import MAX_WALL_CONTACTS
 
 __all__ = ["FIELDS", "KERNEL_FIELDS", "Field", "ParticleState"]

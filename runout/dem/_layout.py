@@ -1,0 +1,56 @@
+"""Buffer layouts and status codes shared by the DEM kernels and :class:`Simulation`.
+
+The columns of ``ebuf`` (``E_*``: the energy ledger carried between calls of
+:func:`runout.dem.engine.advance`), of the per-chunk sums of the pair kernel (``NRP``) and
+of the particle kernel (``R_*``), of the per-particle energy shares ``pe`` (``PE_*``), the
+chunk sizes and the status codes of a run.
+"""
+
+from __future__ import annotations
+
+# ebuf layout
+E_KT, E_KR, E_PG, E_EN, E_ET = 0, 1, 2, 3, 4
+E_DDASH, E_DFRIC, E_DMASS, E_DLOCAL, E_WFLUID = 5, 6, 7, 8, 9
+E_TIME, E_POS, E_OVER, E_DEST = 10, 11, 12, 13
+# second halves of the trapezoidal works (contact, mass damping, local damping, fluid) of
+# the last step, carried to the next one
+E_AC, E_AM, E_AL, E_AF = 14, 15, 16, 17
+# the dashpot and friction estimates of the last step (they split the dissipation of the
+# next step when that one has no dissipative contact left: a contact that just opened)
+E_SD, E_SF = 18, 19
+# external forces: the carried second half of their work, and their cumulative work
+E_AX, E_WEXT = 20, 21
+# open system: energy brought in by added and carried out by removed particles (booked by
+# the caller), and the dashpot and friction fractions the last step's dissipation was split
+# by (0, 0: none booked)
+E_ADDED, E_REMOVED, E_UD, E_UF = 22, 23, 24, 25
+# work the change of the time step does (booked by the caller)
+E_WDT = 26
+E_FIELDS = 28
+CHUNK = 256  # particles per parallel task (amortises the call of the row kernel)
+NBUF = 6  # force buffer columns: force, torque
+SCHUNK = 256  # particles per fused pair-and-update chunk of the serial path
+# per-chunk sums of the pair kernel: elastic normal, tangential energy, dashpot and
+# friction work, overlaps above the limit
+NRP = 5
+# per-chunk sums of the particle kernel
+R_KT, R_KR, R_PG, R_KPOS = 0, 1, 2, 3
+R_EN, R_ET, R_DD, R_DF = 4, 5, 6, 7  # wall contacts
+R_BC, R_BM, R_BL, R_BF = 8, 9, 10, 11  # first halves of the works (this step's forces)
+R_AC, R_AM, R_AL, R_AF = 12, 13, 14, 15  # second halves (carried to the next step)
+R_PGNEXT, R_FAR, R_BAD = 16, 17, 18
+R_BX, R_AX = 19, 20  # the two halves of the external forces' work
+NRU = 21
+
+# per-particle shares of the energy sums at the last step of a call (``pe`` columns): the
+# shadow kinetic energies, the gravitational energy (periodic images included), the elastic
+# energy of the wall contacts, and the first (B) and second (A) halves of the works of the
+# contact, mass-damping, local-damping, fluid and external forces
+PE_KT, PE_KR, PE_PG, PE_EWN, PE_EWT = 0, 1, 2, 3, 4
+PE_BC, PE_BM, PE_BL, PE_BF, PE_BX = 5, 6, 7, 8, 9
+PE_AC, PE_AM, PE_AL, PE_AF, PE_AX = 10, 11, 12, 13, 14
+NPE = 15
+
+# status codes
+OK, NONFINITE, OVERLAP, ENERGY = 0, 1, 2, 3
+RENUMBER = 4  # not an error: the caller renumbers the particles and calls again
