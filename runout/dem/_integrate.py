@@ -1,0 +1,498 @@
+"""The particle update: gather, walls, body forces, damping and integration.
+
+Each particle *gathers* its pair forces from the per-thread buffers (and clears them), adds
+its wall and obstacle contacts (:mod:`runout.dem._wall_contacts`), gravity and buoyancy,
+the fluid drag, the external forces and local damping, and takes the central-difference
+step with mass-proportional damping (see :mod:`runout.dem.engine`); the chunk's energy
+sums, wall forces and blow-up counts go to its rows of the reduction arrays.
+:func:`particle_update` runs the chunks in parallel; the serial path of
+:func:`runout.dem.engine.advance` calls :func:`_update_rows` chunk by chunk.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from runout.dem._layout import (
+    CHUNK,
+    NBUF,
+    NONFINITE,
+    NPE,
+    NRU,
+    OK,
+    R_AC,
+    R_AF,
+    R_AL,
+    R_AM,
+    R_AX,
+    R_BAD,
+    R_BC,
+    R_BF,
+    R_BL,
+    R_BM,
+    R_BX,
+    R_DD,
+    R_DF,
+    R_EN,
+    R_ET,
+    R_FAR,
+    R_KPOS,
+    R_KR,
+    R_KT,
+    R_PG,
+    R_PGNEXT,
+)
+from runout.dem._reductions import _store_shares
+from runout.dem._wall_contacts import particle_walls
+
+__all__ = ["particle_update"]
+
+
+@njit(cache=True, error_model="numpy")
+def _update_rows(
+    i0,
+    i1,
+    x,
+    v,
+    w,
+    rad,
+    mass,
+    inertia,
+    vol,
+    fixed,
+    mat,
+    image,
+    xb,
+    ufl,
+    fext,
+    pe,
+    pbuf,
+    wtype,
+    wip,
+    wfp,
+    wdata,
+    woff,
+    wlen,
+    wslot,
+    wnslot,
+    wpp,
+    wht,
+    whr,
+    whn,
+    scratch,
+    fpar,
+    ipar,
+    wcount,
+    wfn,
+    bad,
+    red,
+    wred,
+    store,
+):
+    """Gather, walls, body forces, damping and integration of particles ``i0 <= i < i1``.
+
+    The chunk's sums go to ``red[0:NRU]`` and its wall forces to ``wred[wall]`` (see
+    :func:`particle_update`); ``wcount[i]``, ``wfn[i]``: number of wall contacts of
+    particle ``i`` and the sum of their ``|F_n|``. With ``store``, every particle's share
+    of the energy sums goes to ``pe[i]`` (``PE_*`` columns), for the open-system ledger.
+    """
+    nw = wtype.shape[0]
+    nt = pbuf.shape[0]
+    dt = fpar[0]
+    gx, gy, gz = fpar[1], fpar[2], fpar[3]
+    am = fpar[4]
+    al = fpar[5]
+    half_skin2 = (0.5 * fpar[6]) ** 2
+    rho_f = fpar[13]
+    mu_f = fpar[14]
+    olim = fpar[15]
+    fluid = ipar[4] != 0
+    external = ipar[14] != 0
+    c1 = 1.0 - 0.5 * am * dt
+    c2 = 1.0 / (1.0 + 0.5 * am * dt)
+    hdt = 0.5 * dt
+    # history rows i * nsl + slot of the 2-D wall-history arrays
+    nsl = wht.shape[0] // x.shape[0] if x.shape[0] > 0 else 0
+    for c in range(NRU):
+        red[c] = 0.0
+    for wi in range(nw):
+        wred[wi, 0] = 0.0
+        wred[wi, 1] = 0.0
+        wred[wi, 2] = 0.0
+    kt_sum = 0.0
+    kr_sum = 0.0
+    pg_sum = 0.0
+    pg_next = 0.0
+    kpos = 0.0
+    e_n = 0.0
+    e_t = 0.0
+    d_dash = 0.0
+    d_fric = 0.0
+    bc = 0.0
+    bm = 0.0
+    bl = 0.0
+    bf = 0.0
+    ac = 0.0
+    a_m = 0.0
+    a_l = 0.0
+    af = 0.0
+    bx = 0.0
+    ax_ = 0.0
+    nfar = 0
+    nbad = 0
+    nbc = np.uint64(NBUF)
+    # unsigned particle index (no wraparound test per array access); ``ib`` is the signed
+    # first wall-history row of the particle
+    for i in range(np.uint64(i0), np.uint64(i1)):
+        ib = np.int64(i) * nsl
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        cnt = 0
+        sfn = 0.0
+        ewn = 0.0  # elastic energy of this particle's wall contacts
+        ewt = 0.0
+        # gather this particle's contact forces from the per-thread buffers, and clear them
+        for t in range(np.uint64(nt)):
+            fx += pbuf[t, i, 0]
+            fy += pbuf[t, i, 1]
+            fz += pbuf[t, i, 2]
+            tx += pbuf[t, i, 3]
+            ty += pbuf[t, i, 4]
+            tz += pbuf[t, i, 5]
+            for c in range(nbc):
+                pbuf[t, i, c] = 0.0
+        if fixed[i]:
+            if nw > 0:
+                wcount[i] = 0
+                wfn[i] = 0.0
+            if store:
+                for c in range(NPE):
+                    pe[i, c] = 0.0
+            continue
+        code = OK
+        ri = rad[i]
+        mi = mass[i]
+        ii = inertia[i]
+        # walls and obstacles
+        if nw > 0:
+            fx, fy, fz, tx, ty, tz, e_n, e_t, d_dash, d_fric, ewn, ewt, cnt, sfn, code = (
+                particle_walls(
+                    i,
+                    ib,
+                    x,
+                    v,
+                    w,
+                    ri,
+                    mi,
+                    ii,
+                    mat,
+                    wtype,
+                    wip,
+                    wfp,
+                    wdata,
+                    woff,
+                    wlen,
+                    wslot,
+                    wnslot,
+                    wpp,
+                    wht,
+                    whr,
+                    whn,
+                    scratch,
+                    dt,
+                    olim,
+                    wred,
+                    fx,
+                    fy,
+                    fz,
+                    tx,
+                    ty,
+                    tz,
+                    e_n,
+                    e_t,
+                    d_dash,
+                    d_fric,
+                )
+            )
+            wcount[i] = cnt
+            wfn[i] = sfn
+        cfx, cfy, cfz, ctx, cty, ctz = fx, fy, fz, tx, ty, tz  # contact forces only
+        # body forces
+        mg = mi
+        if fluid:
+            mg = mi - rho_f * vol[i]
+        fx += mg * gx
+        fy += mg * gy
+        fz += mg * gz
+        dfx = 0.0
+        dfy = 0.0
+        dfz = 0.0
+        if fluid and mu_f > 0.0:
+            ux = ufl[i, 0] - v[i, 0]
+            uy = ufl[i, 1] - v[i, 1]
+            uz = ufl[i, 2] - v[i, 2]
+            um = math.sqrt(ux * ux + uy * uy + uz * uz)
+            re = rho_f * um * 2.0 * ri / mu_f
+            if re < 1000.0:
+                corr = 1.0 + 0.15 * re**0.687
+            else:
+                corr = 0.44 * re / 24.0
+            cd = 3.0 * math.pi * mu_f * 2.0 * ri * corr
+            dfx = cd * ux
+            dfy = cd * uy
+            dfz = cd * uz
+            fx += dfx
+            fy += dfy
+            fz += dfz
+        if external:
+            fx += fext[i, 0]
+            fy += fext[i, 1]
+            fz += fext[i, 2]
+        lfx = 0.0
+        lfy = 0.0
+        lfz = 0.0
+        ltx = 0.0
+        lty = 0.0
+        ltz = 0.0
+        if al > 0.0:
+            lfx = -al * abs(fx) * np.sign(v[i, 0])
+            lfy = -al * abs(fy) * np.sign(v[i, 1])
+            lfz = -al * abs(fz) * np.sign(v[i, 2])
+            ltx = -al * abs(tx) * np.sign(w[i, 0])
+            lty = -al * abs(ty) * np.sign(w[i, 1])
+            ltz = -al * abs(tz) * np.sign(w[i, 2])
+            fx += lfx
+            fy += lfy
+            fz += lfz
+            tx += ltx
+            ty += lty
+            tz += ltz
+        # central differences with mass-proportional damping
+        vx0, vy0, vz0 = v[i, 0], v[i, 1], v[i, 2]
+        wx0, wy0, wz0 = w[i, 0], w[i, 1], w[i, 2]
+        dtm = dt / mi
+        dti = dt / ii
+        vx1 = (vx0 * c1 + fx * dtm) * c2
+        vy1 = (vy0 * c1 + fy * dtm) * c2
+        vz1 = (vz0 * c1 + fz * dtm) * c2
+        wx1 = (wx0 * c1 + tx * dti) * c2
+        wy1 = (wy0 * c1 + ty * dti) * c2
+        wz1 = (wz0 * c1 + tz * dti) * c2
+        v[i, 0] = vx1
+        v[i, 1] = vy1
+        v[i, 2] = vz1
+        w[i, 0] = wx1
+        w[i, 1] = wy1
+        w[i, 2] = wz1
+        kt_sum += 0.5 * mi * (vx0 * vx1 + vy0 * vy1 + vz0 * vz1)
+        kr_sum += 0.5 * ii * (wx0 * wx1 + wy0 * wy1 + wz0 * wz1)
+        kpos += 0.5 * mi * (vx1 * vx1 + vy1 * vy1 + vz1 * vz1) + 0.5 * ii * (
+            wx1 * wx1 + wy1 * wy1 + wz1 * wz1
+        )
+        # gravitational energy of the wrapped positions (the part of the periodic images is
+        # added by advance: it changes only when positions are wrapped, at rebuilds)
+        ux_ = x[i, 0]
+        uy_ = x[i, 1]
+        uz_ = x[i, 2]
+        pg_sum -= mg * (gx * ux_ + gy * uy_ + gz * uz_)
+        # the two halves of the trapezoidal works ½ (F_{n−1} + F_n)·v_{n−½} dt (this step's
+        # force on the old half-step velocity) and ½ (F_n + F_{n+1})·v_{n+½} dt (on the new)
+        bc += hdt * (cfx * vx0 + cfy * vy0 + cfz * vz0 + ctx * wx0 + cty * wy0 + ctz * wz0)
+        ac += hdt * (cfx * vx1 + cfy * vy1 + cfz * vz1 + ctx * wx1 + cty * wy1 + ctz * wz1)
+        if am != 0.0:
+            # mass damping force −α m v_n and torque −α I ω_n, at the mid-step velocities
+            fmx = -am * mi * 0.5 * (vx0 + vx1)
+            fmy = -am * mi * 0.5 * (vy0 + vy1)
+            fmz = -am * mi * 0.5 * (vz0 + vz1)
+            tmx = -am * ii * 0.5 * (wx0 + wx1)
+            tmy = -am * ii * 0.5 * (wy0 + wy1)
+            tmz = -am * ii * 0.5 * (wz0 + wz1)
+            bm += hdt * (fmx * vx0 + fmy * vy0 + fmz * vz0 + tmx * wx0 + tmy * wy0 + tmz * wz0)
+            a_m += hdt * (fmx * vx1 + fmy * vy1 + fmz * vz1 + tmx * wx1 + tmy * wy1 + tmz * wz1)
+        if al > 0.0:
+            bl += hdt * (lfx * vx0 + lfy * vy0 + lfz * vz0 + ltx * wx0 + lty * wy0 + ltz * wz0)
+            a_l += hdt * (lfx * vx1 + lfy * vy1 + lfz * vz1 + ltx * wx1 + lty * wy1 + ltz * wz1)
+        if fluid:
+            bf += hdt * (dfx * vx0 + dfy * vy0 + dfz * vz0)
+            af += hdt * (dfx * vx1 + dfy * vy1 + dfz * vz1)
+        if external:
+            bx += hdt * (fext[i, 0] * vx0 + fext[i, 1] * vy0 + fext[i, 2] * vz0)
+            ax_ += hdt * (fext[i, 0] * vx1 + fext[i, 1] * vy1 + fext[i, 2] * vz1)
+        if store:
+            _store_shares(
+                pe[i],
+                mi,
+                ii,
+                mg,
+                x[i],
+                image[i],
+                vx0,
+                vy0,
+                vz0,
+                vx1,
+                vy1,
+                vz1,
+                wx0,
+                wy0,
+                wz0,
+                wx1,
+                wy1,
+                wz1,
+                cfx,
+                cfy,
+                cfz,
+                ctx,
+                cty,
+                ctz,
+                dfx,
+                dfy,
+                dfz,
+                lfx,
+                lfy,
+                lfz,
+                ltx,
+                lty,
+                ltz,
+                fext[i],
+                ewn,
+                ewt,
+                fpar,
+                ipar,
+            )
+        x[i, 0] += vx1 * dt
+        x[i, 1] += vy1 * dt
+        x[i, 2] += vz1 * dt
+        pg_next -= mg * (gx * (ux_ + vx1 * dt) + gy * (uy_ + vy1 * dt) + gz * (uz_ + vz1 * dt))
+        ddx = x[i, 0] - xb[i, 0]
+        ddy = x[i, 1] - xb[i, 1]
+        ddz = x[i, 2] - xb[i, 2]
+        if ddx * ddx + ddy * ddy + ddz * ddz > half_skin2:
+            nfar += 1
+        # a NaN or infinity anywhere makes the sum non-finite
+        if not math.isfinite(x[i, 0] + x[i, 1] + x[i, 2] + vx1 + vy1 + vz1 + wx1 + wy1 + wz1):
+            code = NONFINITE
+        if code != OK:
+            bad[i] = code
+            nbad += 1
+    red[R_KT] = kt_sum
+    red[R_KR] = kr_sum
+    red[R_PG] = pg_sum
+    red[R_KPOS] = kpos
+    red[R_EN] = e_n
+    red[R_ET] = e_t
+    red[R_DD] = d_dash
+    red[R_DF] = d_fric
+    red[R_BC] = bc
+    red[R_BM] = bm
+    red[R_BL] = bl
+    red[R_BF] = bf
+    red[R_AC] = ac
+    red[R_AM] = a_m
+    red[R_AL] = a_l
+    red[R_AF] = af
+    red[R_BX] = bx
+    red[R_AX] = ax_
+    red[R_PGNEXT] = pg_next
+    red[R_FAR] = nfar
+    red[R_BAD] = nbad
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def particle_update(
+    x,
+    v,
+    w,
+    rad,
+    mass,
+    inertia,
+    vol,
+    fixed,
+    mat,
+    image,
+    xb,
+    ufl,
+    fext,
+    pe,
+    pbuf,
+    wtype,
+    wip,
+    wfp,
+    wdata,
+    woff,
+    wlen,
+    wslot,
+    wnslot,
+    wpp,
+    wht,
+    whr,
+    whn,
+    scratch,
+    fpar,
+    ipar,
+    wcount,
+    wfn,
+    bad,
+    red,
+    wred,
+    store,
+):
+    """Gather, walls, body forces, damping and integration of every particle (parallel).
+
+    Chunk ``c``'s sums in ``red[c]``: kinetic (shadow) translational and rotational
+    energy, gravitational energy, kinetic energy at the new half step, elastic normal and
+    tangential energy, dashpot and friction work of the wall contacts, the first and second
+    halves of the trapezoidal works of the contact, mass-damping, local-damping and fluid
+    forces, the gravitational energy at the new positions, and the counts of particles
+    beyond half the skin and in a bad state (``R_*`` indices). ``wred[c, wall]``: the force
+    of the wall on the chunk's particles.
+    """
+    n = x.shape[0]
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        i0 = np.int64(c) * CHUNK
+        _update_rows(
+            i0,
+            min(np.int64(n), i0 + CHUNK),
+            x,
+            v,
+            w,
+            rad,
+            mass,
+            inertia,
+            vol,
+            fixed,
+            mat,
+            image,
+            xb,
+            ufl,
+            fext,
+            pe,
+            pbuf,
+            wtype,
+            wip,
+            wfp,
+            wdata,
+            woff,
+            wlen,
+            wslot,
+            wnslot,
+            wpp,
+            wht,
+            whr,
+            whn,
+            scratch,
+            fpar,
+            ipar,
+            wcount,
+            wfn,
+            bad,
+            red[c],
+            wred[c],
+            store,
+        )
