@@ -21,6 +21,12 @@ One call of :func:`advance` runs ``nsteps`` steps without returning to Python. A
    particle's contacts may differ from run to run (round-off only);
 4. serial bookkeeping of the per-chunk sums: wall forces, energy, blow-up checks.
 
+The parts live in their own modules: the buffer layouts in :mod:`runout.dem._layout`, the
+rebuild in :mod:`runout.dem._rebuild`, the pair forces in :mod:`runout.dem._pairs`, the
+particle update in :mod:`runout.dem._integrate` (its wall contacts in
+:mod:`runout.dem._wall_contacts`) and the bookkeeping in :mod:`runout.dem._reductions`;
+this module holds :func:`advance`, which runs them.
+
 Integration (the seed's iv.12–iv.16, corrected)
 -----------------------------------------------
 The equation of motion with mass-proportional (Rayleigh) damping is
@@ -60,72 +66,32 @@ loss per impact).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 from runout.dem._integrate import _update_rows, particle_update
 from runout.dem._layout import (
     CHUNK,
-    E_AC,
-    E_AF,
-    E_AL,
-    E_AM,
-    E_AX,
-    E_DDASH,
-    E_DEST,
-    E_DFRIC,
-    E_DLOCAL,
-    E_DMASS,
-    E_EN,
-    E_ET,
     E_FIELDS,
-    E_KR,
-    E_KT,
-    E_PG,
-    E_POS,
-    E_SD,
-    E_SF,
-    E_TIME,
-    E_UD,
-    E_UF,
-    E_WEXT,
-    E_WFLUID,
-    ENERGY,
     NBUF,
-    NONFINITE,
     NRP,
     NRU,
     OK,
-    OVERLAP,
-    R_AC,
-    R_AF,
-    R_AL,
-    R_AM,
-    R_AX,
     R_BAD,
-    R_BC,
-    R_BF,
-    R_BL,
-    R_BM,
-    R_BX,
-    R_DD,
-    R_DF,
-    R_EN,
-    R_ET,
     R_FAR,
-    R_KPOS,
-    R_KR,
-    R_KT,
-    R_PG,
-    R_PGNEXT,
     RENUMBER,
     SCHUNK,
 )
 from runout.dem._pairs import _pair_rows, pair_forces
 from runout.dem._rebuild import _rebuild
-from runout.dem._reductions import _image_energy, _inverse_masses
+from runout.dem._reductions import (
+    _image_energy,
+    _inverse_masses,
+    blow_up,
+    book_step,
+    chunk_sums,
+    energy_growth,
+)
 
 __all__ = ["E_FIELDS", "advance", "pair_forces", "particle_update"]
 
@@ -423,157 +389,13 @@ def advance(
                     wred[ch],
                     store,
                 )
-        # the chunks' sums, in chunk order (deterministic)
-        e_n = 0.0
-        e_t = 0.0
-        d_dash = 0.0
-        d_fric = 0.0
-        nover = 0.0
-        for c in range(NRU):
-            tot[c] = 0.0
-        for ch in range(nch):
-            e_n += redp[ch, 0]
-            e_t += redp[ch, 1]
-            d_dash += redp[ch, 2]
-            d_fric += redp[ch, 3]
-            nover += redp[ch, 4]
-            for c in range(NRU):
-                tot[c] += redu[ch, c]
-        en_w = tot[R_EN]
-        et_w = tot[R_ET]
-        for wi in range(nw):
-            sx = 0.0
-            sy = 0.0
-            sz = 0.0
-            for ch in range(nch):
-                sx += wred[ch, wi, 0]
-                sy += wred[ch, wi, 1]
-                sz += wred[ch, wi, 2]
-            # force on the wall is minus the force on the particles
-            winst[wi, 0] = -sx
-            winst[wi, 1] = -sy
-            winst[wi, 2] = -sz
-            wimp[wi, 0] -= sx * dt
-            wimp[wi, 1] -= sy * dt
-            wimp[wi, 2] -= sz * dt
-            # the largest force magnitude so far (one column per reader, reset apart)
-            mag = math.sqrt(sx * sx + sy * sy + sz * sz)
-            for c in range(wpeak.shape[1]):
-                if mag > wpeak[wi, c]:
-                    wpeak[wi, c] = mag
-        # works over the last step [t_{n−1}, t_n]: the carried second halves plus this
-        # step's first halves (none before the first step)
-        w_c = 0.0
-        w_m = 0.0
-        w_l = 0.0
-        w_f = 0.0
-        w_x = 0.0
-        if ipar[9] != 0:
-            w_c = ebuf[E_AC] + tot[R_BC]
-            w_m = ebuf[E_AM] + tot[R_BM]
-            w_l = ebuf[E_AL] + tot[R_BL]
-            w_f = ebuf[E_AF] + tot[R_BF]
-            w_x = ebuf[E_AX] + tot[R_BX]
-        ebuf[E_AC] = tot[R_AC]
-        ebuf[E_AM] = tot[R_AM]
-        ebuf[E_AL] = tot[R_AL]
-        ebuf[E_AF] = tot[R_AF]
-        ebuf[E_AX] = tot[R_AX]
-        ipar[7] += 1
-        ebuf[E_KT] = tot[R_KT]
-        ebuf[E_KR] = tot[R_KR]
-        ebuf[E_PG] = tot[R_PG] + pg_img
-        # contact dissipation of the step: minus the work of the contact forces (mid-step
-        # velocities) minus the change of the elastic energy; split between dashpots and
-        # friction in proportion to the per-contact estimates (half-step velocities)
-        el_new = e_n + en_w + e_t + et_w
-        d_contact = -w_c - (el_new - ebuf[E_EN] - ebuf[E_ET])
-        est_dash = abs(d_dash + tot[R_DD])
-        est_fric = abs(d_fric + tot[R_DF])
-        ebuf[E_DEST] += d_dash + tot[R_DD] + d_fric + tot[R_DF]
-        est = est_dash + est_fric
-        # the interval [t_{n−1}, t_n] belongs to the contacts of both its ends: when the
-        # last dissipative contact opened at t_n (no estimate now), the second half of its
-        # work at t_{n−1} and the release of its elastic energy are still its dissipation
-        sp_dash = est_dash
-        sp_fric = est_fric
-        if est == 0.0:
-            sp_dash = ebuf[E_SD]
-            sp_fric = ebuf[E_SF]
-        sp = sp_dash + sp_fric
-        ebuf[E_UD] = 0.0
-        ebuf[E_UF] = 0.0
-        if sp > 0.0:
-            ebuf[E_UD] = sp_dash / sp
-            ebuf[E_UF] = sp_fric / sp
-            ebuf[E_DDASH] += d_contact * sp_dash / sp
-            ebuf[E_DFRIC] += d_contact * sp_fric / sp
-        # (no dissipative contact at either end of the step: what is left is integration
-        # error, e.g. at the start and end of elastic contacts, and stays in the
-        # energy-balance residual)
-        ebuf[E_SD] = est_dash
-        ebuf[E_SF] = est_fric
-        ebuf[E_EN] = e_n + en_w
-        ebuf[E_ET] = e_t + et_w
-        ebuf[E_DMASS] += -w_m
-        ebuf[E_DLOCAL] += -w_l
-        ebuf[E_WFLUID] += w_f
-        ebuf[E_WEXT] += w_x
-        ebuf[E_TIME] = fpar[19] + (ipar[13] + it) * dt  # time of this force evaluation
-        ebuf[E_POS] = tot[R_KPOS] + el_new
+        e_n, e_t, d_dash, d_fric, nover = chunk_sums(redp, redu, wred, tot, winst, wimp, wpeak, dt)
+        book_step(ebuf, tot, e_n, e_t, d_dash, d_fric, pg_img, fpar, ipar, it, dt)
         # blow-up checks
         if tot[R_BAD] > 0 or nover > 0:
-            code = OVERLAP
-            who = -1
-            other = -1
-            for i in range(n):
-                if bad[i] == NONFINITE:
-                    code = NONFINITE
-                    who = i
-                    break
-            if who < 0 and nover > 0:
-                # the pair with the largest overlap (relative to the smaller radius)
-                worst = -1.0
-                for i in range(n):
-                    for k in range(ptr[i], ptr[i + 1]):
-                        j = nbr[k]
-                        rr = pst[k, 0] / min(rad[i], rad[j])
-                        if rr > worst:
-                            worst = rr
-                            who = i
-                            other = j
-            if who < 0:
-                # else the particle too deep in a wall
-                for i in range(n):
-                    if bad[i] == OVERLAP:
-                        who = i
-                        break
-            status[0] = code
-            status[1] = ipar[7]
-            status[2] = who
-            status[3] = other
+            blow_up(bad, ptr, nbr, pst, rad, nover, ipar, status)
             return ptr, nbr, psh, ht, hr, pst, noperm, grid
-        # energy available: initial kinetic + elastic, gravity released up to x_{n+1}
-        pg_next = tot[R_PGNEXT] + pg_img
-        avail = (
-            fpar[17]
-            + max(0.0, fpar[18] - pg_next)
-            + abs(ebuf[E_WFLUID])
-            + abs(ebuf[E_WEXT])
-            + fpar[20]
-        )
-        if ebuf[E_POS] > fpar[16] * avail + 1e-300 and fpar[16] > 0.0:
-            who = 0
-            big = -1.0
-            for i in range(n):
-                ke = mass[i] * (v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
-                if ke > big:
-                    big = ke
-                    who = i
-            status[0] = ENERGY
-            status[1] = ipar[7]
-            status[2] = who
-            status[3] = -1
+        if energy_growth(ebuf, tot, pg_img, fpar, mass, v, ipar, status):
             return ptr, nbr, psh, ht, hr, pst, noperm, grid
         if tot[R_FAR] > 0:
             ipar[5] = 1
