@@ -70,18 +70,7 @@ import numpy as np
 from numba import njit
 
 from runout.dem._integrate import _update_rows, particle_update
-from runout.dem._layout import (
-    CHUNK,
-    E_FIELDS,
-    NBUF,
-    NRP,
-    NRU,
-    OK,
-    R_BAD,
-    R_FAR,
-    RENUMBER,
-    SCHUNK,
-)
+from runout.dem._layout import CHUNK, E_FIELDS, NBUF, NRP, NRU, OK, R_BAD, R_FAR, RENUMBER, SCHUNK
 from runout.dem._pairs import _pair_rows, pair_forces
 from runout.dem._rebuild import _rebuild
 from runout.dem._reductions import (

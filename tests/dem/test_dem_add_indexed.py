@@ -13,7 +13,7 @@ import copy
 import numpy as np
 import pytest
 
-import runout.dem.simulation as simulation_module
+import runout.dem._lifecycle as lifecycle_module
 from runout.dem import LinearSpringDashpot, Plane, Simulation, random_packing
 
 pytestmark = pytest.mark.filterwarnings("ignore:particles were removed:FutureWarning")
@@ -86,7 +86,7 @@ def test_the_grid_is_used_and_the_new_particle_is_listed_at_the_next_step(monkey
     def no_full_search(*args, **kwargs):
         raise AssertionError("the full search was used")
 
-    monkeypatch.setattr(simulation_module, "build_verlet", no_full_search)
+    monkeypatch.setattr(lifecycle_module, "build_verlet", no_full_search)
     new = sim.add_particles([pos], r, density=2500.0, material=MAT)
     monkeypatch.undo()
     sim.step(1)
