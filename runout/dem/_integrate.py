@@ -1,12 +1,14 @@
-"""The particle update: gather, walls, body forces, damping and integration.
+"""The particle update: gather, walls, body forces, damping and integration of a chunk.
 
-Each particle *gathers* its pair forces from the per-thread buffers (and clears them), adds
-its wall and obstacle contacts (:mod:`runout.dem._wall_contacts`), gravity and buoyancy,
-the fluid drag, the external forces and local damping, and takes the central-difference
-step with mass-proportional damping (see :mod:`runout.dem.engine`); the chunk's energy
-sums, wall forces and blow-up counts go to its rows of the reduction arrays.
-:func:`particle_update` runs the chunks in parallel; the serial path of
-:func:`runout.dem.engine.advance` calls :func:`_update_rows` chunk by chunk.
+:func:`_update_rows` runs particles ``i0 <= i < i1``: each *gathers* its pair forces from
+the per-thread buffers (and clears them), adds its wall and obstacle contacts (history slot
+matching, contact and rolling laws), gravity and buoyancy, the fluid drag, the external
+forces and local damping, and takes the central-difference step with mass-proportional
+damping (see :mod:`runout.dem.engine`); the chunk's energy sums, wall forces and blow-up
+counts go to its rows of the reduction arrays. The serial path of
+:func:`runout.dem.engine.advance` calls it chunk by chunk, the parallel one through
+:func:`runout.dem.engine.particle_update`. (The wall contacts stay in this kernel: as a
+function of their own, called per particle, they cost a third of its time.)
 """
 
 from __future__ import annotations
@@ -14,15 +16,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from runout.dem._layout import (
-    CHUNK,
     NBUF,
     NONFINITE,
     NPE,
     NRU,
     OK,
+    OVERLAP,
     R_AC,
     R_AF,
     R_AL,
@@ -46,9 +48,8 @@ from runout.dem._layout import (
     R_PGNEXT,
 )
 from runout.dem._reductions import _store_shares
-from runout.dem._wall_contacts import particle_walls
-
-__all__ = ["particle_update"]
+from runout.dem.contacts import contact_law, rolling_law, rotate_spring
+from runout.dem.walls import wall_contacts
 
 
 @njit(cache=True, error_model="numpy")
@@ -181,46 +182,149 @@ def _update_rows(
         mi = mass[i]
         ii = inertia[i]
         # walls and obstacles
-        if nw > 0:
-            fx, fy, fz, tx, ty, tz, e_n, e_t, d_dash, d_fric, ewn, ewt, cnt, sfn, code = (
-                particle_walls(
-                    i,
-                    ib,
-                    x,
-                    v,
-                    w,
-                    ri,
-                    mi,
-                    ii,
-                    mat,
-                    wtype,
-                    wip,
-                    wfp,
-                    wdata,
-                    woff,
-                    wlen,
-                    wslot,
-                    wnslot,
-                    wpp,
-                    wht,
-                    whr,
-                    whn,
-                    scratch,
-                    dt,
-                    olim,
-                    wred,
-                    fx,
-                    fy,
-                    fz,
-                    tx,
-                    ty,
-                    tz,
-                    e_n,
-                    e_t,
-                    d_dash,
-                    d_fric,
-                )
+        for wi in range(nw):
+            so = wslot[wi]
+            ns = wnslot[wi]
+            nc = wall_contacts(
+                wtype[wi],
+                wip[wi],
+                wfp[wi],
+                wdata[woff[wi] : woff[wi] + wlen[wi]],
+                x[i, 0],
+                x[i, 1],
+                x[i, 2],
+                ri,
+                scratch[i],
             )
+            used = 0  # bit mask of the slots used this step
+            for c in range(nc):
+                nx = scratch[i, c, 0]
+                ny = scratch[i, c, 1]
+                nz = scratch[i, c, 2]
+                delta = scratch[i, c, 3]
+                # the history slot of this contact: the same slot for a single-contact
+                # wall, else the stored normal closest to this one
+                s = so
+                if ns > 1:
+                    best = 0.7
+                    s = -1
+                    for q in range(ns):
+                        if (used >> q) & 1:
+                            continue
+                        hq = ib + so + q
+                        dot = whn[hq, 0] * nx + whn[hq, 1] * ny + whn[hq, 2] * nz
+                        if dot > best:
+                            best = dot
+                            s = so + q
+                    if s < 0:
+                        for q in range(ns):
+                            if (used >> q) & 1:
+                                continue
+                            hq = ib + so + q
+                            if whn[hq, 0] == 0.0 and whn[hq, 1] == 0.0 and whn[hq, 2] == 0.0:
+                                s = so + q
+                                break
+                    if s < 0:
+                        for q in range(ns):
+                            if not (used >> q) & 1:
+                                s = so + q
+                                break
+                        for a in range(3):
+                            wht[ib + s, a] = 0.0
+                            whr[ib + s, a] = 0.0
+                used |= 1 << (s - so)
+                row = ib + s
+                whn[row, 0] = nx
+                whn[row, 1] = ny
+                whn[row, 2] = nz
+                # contact point velocity v_i + ω_i × (−R_i n)
+                vx = v[i, 0] - ri * (w[i, 1] * nz - w[i, 2] * ny)
+                vy = v[i, 1] - ri * (w[i, 2] * nx - w[i, 0] * nz)
+                vz = v[i, 2] - ri * (w[i, 0] * ny - w[i, 1] * nx)
+                hx, hy, hz = rotate_spring(wht[row, 0], wht[row, 1], wht[row, 2], nx, ny, nz)
+                mt = mat[i]
+                cfx, cfy, cfz, cx, cy, cz, fn, afn, kt, en, et, dd, df, hx, hy, hz = contact_law(
+                    wpp[mt, wi, 0],
+                    wpp[mt, wi, 1],
+                    wpp[mt, wi, 2],
+                    wpp[mt, wi, 5],
+                    wpp[mt, wi, 9],
+                    wpp[mt, wi, 10],
+                    wpp[mt, wi, 11],
+                    wpp[mt, wi, 12],
+                    wpp[mt, wi, 13],
+                    delta,
+                    nx,
+                    ny,
+                    nz,
+                    vx,
+                    vy,
+                    vz,
+                    ri,
+                    math.sqrt(mi),
+                    hx,
+                    hy,
+                    hz,
+                    dt,
+                )
+                wht[row, 0] = hx
+                wht[row, 1] = hy
+                wht[row, 2] = hz
+                mx = 0.0
+                my = 0.0
+                mz = 0.0
+                if wpp[mt, wi, 6] > 0.0:
+                    mx, my, mz, er, ddr, dfr, ax, ay, az = rolling_law(
+                        whr[row, 0],
+                        whr[row, 1],
+                        whr[row, 2],
+                        nx,
+                        ny,
+                        nz,
+                        w[i, 0],
+                        w[i, 1],
+                        w[i, 2],
+                        kt,
+                        ri,
+                        ii + mi * ri * ri,
+                        afn,
+                        wpp[mt, wi, 6],
+                        wpp[mt, wi, 7],
+                        wpp[mt, wi, 8],
+                        dt,
+                    )
+                    whr[row, 0] = ax
+                    whr[row, 1] = ay
+                    whr[row, 2] = az
+                    et += er
+                    dd += ddr
+                    df += dfr
+                fx += cfx
+                fy += cfy
+                fz += cfz
+                tx += -ri * cx + mx
+                ty += -ri * cy + my
+                tz += -ri * cz + mz
+                wred[wi, 0] += cfx
+                wred[wi, 1] += cfy
+                wred[wi, 2] += cfz
+                e_n += en
+                e_t += et
+                ewn += en
+                ewt += et
+                d_dash += dd
+                d_fric += df
+                cnt += 1
+                sfn += abs(fn)
+                if delta > olim * ri:
+                    code = OVERLAP
+            for q in range(ns):
+                if not (used >> q) & 1:
+                    for a in range(3):
+                        wht[ib + so + q, a] = 0.0
+                        whr[ib + so + q, a] = 0.0
+                        whn[ib + so + q, a] = 0.0
+        if nw > 0:
             wcount[i] = cnt
             wfn[i] = sfn
         cfx, cfy, cfz, ctx, cty, ctz = fx, fy, fz, tx, ty, tz  # contact forces only
@@ -402,97 +506,3 @@ def _update_rows(
     red[R_PGNEXT] = pg_next
     red[R_FAR] = nfar
     red[R_BAD] = nbad
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def particle_update(
-    x,
-    v,
-    w,
-    rad,
-    mass,
-    inertia,
-    vol,
-    fixed,
-    mat,
-    image,
-    xb,
-    ufl,
-    fext,
-    pe,
-    pbuf,
-    wtype,
-    wip,
-    wfp,
-    wdata,
-    woff,
-    wlen,
-    wslot,
-    wnslot,
-    wpp,
-    wht,
-    whr,
-    whn,
-    scratch,
-    fpar,
-    ipar,
-    wcount,
-    wfn,
-    bad,
-    red,
-    wred,
-    store,
-):
-    """Gather, walls, body forces, damping and integration of every particle (parallel).
-
-    Chunk ``c``'s sums in ``red[c]``: kinetic (shadow) translational and rotational
-    energy, gravitational energy, kinetic energy at the new half step, elastic normal and
-    tangential energy, dashpot and friction work of the wall contacts, the first and second
-    halves of the trapezoidal works of the contact, mass-damping, local-damping and fluid
-    forces, the gravitational energy at the new positions, and the counts of particles
-    beyond half the skin and in a bad state (``R_*`` indices). ``wred[c, wall]``: the force
-    of the wall on the chunk's particles.
-    """
-    n = x.shape[0]
-    for c in prange((n + CHUNK - 1) // CHUNK):
-        i0 = np.int64(c) * CHUNK
-        _update_rows(
-            i0,
-            min(np.int64(n), i0 + CHUNK),
-            x,
-            v,
-            w,
-            rad,
-            mass,
-            inertia,
-            vol,
-            fixed,
-            mat,
-            image,
-            xb,
-            ufl,
-            fext,
-            pe,
-            pbuf,
-            wtype,
-            wip,
-            wfp,
-            wdata,
-            woff,
-            wlen,
-            wslot,
-            wnslot,
-            wpp,
-            wht,
-            whr,
-            whn,
-            scratch,
-            fpar,
-            ipar,
-            wcount,
-            wfn,
-            bad,
-            red[c],
-            wred[c],
-            store,
-        )

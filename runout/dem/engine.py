@@ -23,9 +23,9 @@ One call of :func:`advance` runs ``nsteps`` steps without returning to Python. A
 
 The parts live in their own modules: the buffer layouts in :mod:`runout.dem._layout`, the
 rebuild in :mod:`runout.dem._rebuild`, the pair forces in :mod:`runout.dem._pairs`, the
-particle update in :mod:`runout.dem._integrate` (its wall contacts in
-:mod:`runout.dem._wall_contacts`) and the bookkeeping in :mod:`runout.dem._reductions`;
-this module holds :func:`advance`, which runs them.
+particle update of a chunk in :mod:`runout.dem._integrate` and the bookkeeping in
+:mod:`runout.dem._reductions`; this module holds :func:`advance`, which runs them, and
+:func:`particle_update`, the parallel driver of the particle update.
 
 Integration (the seed's iv.12–iv.16, corrected)
 -----------------------------------------------
@@ -67,9 +67,9 @@ loss per impact).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from runout.dem._integrate import _update_rows, particle_update
+from runout.dem._integrate import _update_rows
 from runout.dem._layout import CHUNK, E_FIELDS, NBUF, NRP, NRU, OK, R_BAD, R_FAR, RENUMBER, SCHUNK
 from runout.dem._pairs import _pair_rows, pair_forces
 from runout.dem._rebuild import _rebuild
@@ -83,6 +83,100 @@ from runout.dem._reductions import (
 )
 
 __all__ = ["E_FIELDS", "advance", "pair_forces", "particle_update"]
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def particle_update(
+    x,
+    v,
+    w,
+    rad,
+    mass,
+    inertia,
+    vol,
+    fixed,
+    mat,
+    image,
+    xb,
+    ufl,
+    fext,
+    pe,
+    pbuf,
+    wtype,
+    wip,
+    wfp,
+    wdata,
+    woff,
+    wlen,
+    wslot,
+    wnslot,
+    wpp,
+    wht,
+    whr,
+    whn,
+    scratch,
+    fpar,
+    ipar,
+    wcount,
+    wfn,
+    bad,
+    red,
+    wred,
+    store,
+):
+    """Gather, walls, body forces, damping and integration of every particle (parallel).
+
+    Chunk ``c``'s sums in ``red[c]``: kinetic (shadow) translational and rotational
+    energy, gravitational energy, kinetic energy at the new half step, elastic normal and
+    tangential energy, dashpot and friction work of the wall contacts, the first and second
+    halves of the trapezoidal works of the contact, mass-damping, local-damping and fluid
+    forces, the gravitational energy at the new positions, and the counts of particles
+    beyond half the skin and in a bad state (``R_*`` indices). ``wred[c, wall]``: the force
+    of the wall on the chunk's particles.
+    """
+    n = x.shape[0]
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        i0 = np.int64(c) * CHUNK
+        _update_rows(
+            i0,
+            min(np.int64(n), i0 + CHUNK),
+            x,
+            v,
+            w,
+            rad,
+            mass,
+            inertia,
+            vol,
+            fixed,
+            mat,
+            image,
+            xb,
+            ufl,
+            fext,
+            pe,
+            pbuf,
+            wtype,
+            wip,
+            wfp,
+            wdata,
+            woff,
+            wlen,
+            wslot,
+            wnslot,
+            wpp,
+            wht,
+            whr,
+            whn,
+            scratch,
+            fpar,
+            ipar,
+            wcount,
+            wfn,
+            bad,
+            red[c],
+            wred[c],
+            store,
+        )
 
 
 @njit(cache=True, error_model="numpy")
