@@ -43,7 +43,9 @@ def test_depthavg_silently_wrong_class_is_empty_up_to_125_percent_of_the_limit(f
     strict=True,
     reason="measured: the first-order radial dam break at a forced Courant number 1.5 "
     "finishes without an InstabilityError, its total energy 2.6 times the initial one and "
-    "its symmetry broken (the solver's energy-growth check misses it by t = 0.5 s)",
+    "its symmetry broken (the solver's energy-growth check, which bounds the kinetic energy "
+    "by twice the initial total, misses it by t = 0.5 s): a known defect of the guard, to be "
+    "fixed with a check on the total mechanical energy",
 )
 def test_depthavg_silently_wrong_class_is_empty(flow_map):
     assert not [r for r in flow_map if r["status"] == "silently-wrong"]
@@ -63,7 +65,8 @@ def test_dem_stable_just_below_the_analytic_limit(dem_map):
     strict=True,
     reason="measured: at 1.02 × the critical step with damping ratios 0.3 and 0.6 the "
     "resting sphere's oscillation grows 17 to 20-fold over 2000 steps without the DEM's "
-    "InstabilityError (the growth per step is slow just past the limit)",
+    "InstabilityError (the growth per step is slow just past the limit): a known defect of the "
+    "DEM's blow-up check, to be fixed",
 )
 def test_dem_silently_wrong_class_is_empty(dem_map):
     assert not [r for r in dem_map if r["status"] == "silently-wrong"]

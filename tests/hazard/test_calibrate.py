@@ -16,6 +16,7 @@ SCENE = {
     "run": {"end_time": 30.0, "output_interval": 5.0, "threads": 1},
 }
 TRUE = 0.36
+geometry: dict = {}  # the observed event's grid, filled by the fixture
 
 
 def test_metrics_by_hand():
@@ -31,12 +32,16 @@ def test_metrics_by_hand():
 
 @pytest.fixture(scope="module")
 def observed(tmp_path_factory, warm):
+    """The solver's own event at the true coefficient: its affected area and farthest
+    point (its grid's spacing and lower-left node go into ``geometry``)."""
     folder = tmp_path_factory.mktemp("observed")
     scene = {**SCENE, "rheology": {**SCENE["rheology"], "friction_coefficient": TRUE}}
     run_prepared(prepare(scene, output=folder / "event.nc"), progress=False)
     with open_result(folder / "event.nc") as ds:
         mask = ds["flow__thickness_max"].values > 0.1
         far = (ds.attrs["summary_farthest_point_x"], ds.attrs["summary_farthest_point_y"])
+        geometry["spacing"] = float(ds.x[1] - ds.x[0])
+        geometry["lower_left"] = (float(ds.x[0]), float(ds.y[0]))
     return mask, far
 
 
@@ -82,10 +87,8 @@ def test_calibrate_from_the_cli(observed, tmp_path, capsys):
     from runout.scene.raster import Raster, write_esri_ascii
 
     mask, _ = observed
-    with open_result(next(iter(sorted(tmp_path.parent.glob("observed*/event.nc"))))) as ds:
-        x0, y0 = float(ds.x[0]), float(ds.y[0])
-        spacing = float(ds.x[1] - ds.x[0])
-    write_esri_ascii(tmp_path / "area.asc", Raster(mask.astype(float), spacing, (x0, y0)))
+    raster = Raster(mask.astype(float), geometry["spacing"], geometry["lower_left"])
+    write_esri_ascii(tmp_path / "area.asc", raster)
     toml = tmp_path / "scene.toml"
     lines = []
     for section, table in SCENE.items():

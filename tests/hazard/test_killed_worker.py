@@ -8,7 +8,7 @@ import signal
 import threading
 import time
 
-import pytest
+import distributed  # a dependency of the test extra (runout[hazard])
 import xarray as xr
 
 from runout.hazard import Ensemble, read_manifest
@@ -19,7 +19,6 @@ SLOW = ("terrain.spacing=2.0", "run.end_time=60.0", "run.stop_at_rest=false")
 
 
 def test_a_killed_worker_loses_nothing(tmp_path, warm):
-    distributed = pytest.importorskip("distributed")
     ens = Ensemble(SCENE, sweep={"rheology.friction_angle": [18.0, 22.0]}, overrides=SLOW)
     with (
         distributed.LocalCluster(
