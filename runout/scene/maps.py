@@ -339,7 +339,7 @@ def plot_map(
     )
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=dpi)
+        fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.1)  # the inset bar too
     return fig
 
 
