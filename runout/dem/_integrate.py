@@ -71,19 +71,7 @@ def _update_rows(
     fext,
     pe,
     pbuf,
-    wtype,
-    wip,
-    wfp,
-    wdata,
-    woff,
-    wlen,
-    wslot,
-    wnslot,
-    wpp,
-    wht,
-    whr,
-    whn,
-    scratch,
+    walls,
     fpar,
     ipar,
     wcount,
@@ -99,7 +87,9 @@ def _update_rows(
     :func:`particle_update`); ``wcount[i]``, ``wfn[i]``: number of wall contacts of
     particle ``i`` and the sum of their ``|F_n|``. With ``store``, every particle's share
     of the energy sums goes to ``pe[i]`` (``PE_*`` columns), for the open-system ledger.
+    ``walls``: the wall arrays (:func:`runout.dem.engine.advance`).
     """
+    wtype, wip, wfp, wdata, woff, wlen, wslot, wnslot, wpp, wht, whr, whn, scratch = walls
     nw = wtype.shape[0]
     nt = pbuf.shape[0]
     dt = fpar[0]

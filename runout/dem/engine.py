@@ -102,19 +102,7 @@ def particle_update(
     fext,
     pe,
     pbuf,
-    wtype,
-    wip,
-    wfp,
-    wdata,
-    woff,
-    wlen,
-    wslot,
-    wnslot,
-    wpp,
-    wht,
-    whr,
-    whn,
-    scratch,
+    walls,
     fpar,
     ipar,
     wcount,
@@ -155,19 +143,7 @@ def particle_update(
             fext,
             pe,
             pbuf,
-            wtype,
-            wip,
-            wfp,
-            wdata,
-            woff,
-            wlen,
-            wslot,
-            wnslot,
-            wpp,
-            wht,
-            whr,
-            whn,
-            scratch,
+            walls,
             fpar,
             ipar,
             wcount,
@@ -205,19 +181,7 @@ def advance(
     hr,
     pst,
     pp,
-    wtype,
-    wip,
-    wfp,
-    wdata,
-    woff,
-    wlen,
-    wslot,
-    wnslot,
-    wpp,
-    wht,
-    whr,
-    whn,
-    scratch,
+    walls,
     fpar,
     ipar,
     ebuf,
@@ -247,6 +211,14 @@ def advance(
     ``order[i]``: the particle id of row ``i``. ``renum``: the new row of every old row
     when the caller renumbered the particles since the last list was built (empty: none).
 
+    ``walls``: the walls and their contacts as one tuple ``(wtype, wip, wfp, wdata, woff,
+    wlen, wslot, wnslot, wpp, wht, whr, whn, scratch)`` — per wall its type, integer and
+    float parameters, its data ``wdata[woff:woff + wlen]``, its first history slot and
+    number of slots; ``wpp[material, wall]`` the contact parameters; per particle the
+    wall-contact histories (2-D, row ``i * n_slots + slot``: tangential spring, rolling
+    angle, normal) and the contacts of one step
+    (:meth:`runout.dem.simulation.Simulation._wall_args`).
+
     ``wimp``, ``winst``: impulse (cumulative) and force of the particles on every wall at
     the last step; ``wpeak[wall, c]``: the largest force magnitude on the wall since
     column ``c`` was last reset by the caller.
@@ -262,7 +234,7 @@ def advance(
     (``perm`` empty when none; the grid's arrays empty when no list was built).
     """
     n = x.shape[0]
-    nw = wtype.shape[0]
+    nw = walls[0].shape[0]
     periodic = np.zeros(3, dtype=np.bool_)
     for a in range(3):
         periodic[a] = ipar[a] != 0
@@ -378,19 +350,7 @@ def advance(
                 fext,
                 pe,
                 pbuf,
-                wtype,
-                wip,
-                wfp,
-                wdata,
-                woff,
-                wlen,
-                wslot,
-                wnslot,
-                wpp,
-                wht,
-                whr,
-                whn,
-                scratch,
+                walls,
                 fpar,
                 ipar,
                 wcount,
@@ -450,19 +410,7 @@ def advance(
                     fext,
                     pe,
                     pbuf,
-                    wtype,
-                    wip,
-                    wfp,
-                    wdata,
-                    woff,
-                    wlen,
-                    wslot,
-                    wnslot,
-                    wpp,
-                    wht,
-                    whr,
-                    whn,
-                    scratch,
+                    walls,
                     fpar,
                     ipar,
                     wcount,

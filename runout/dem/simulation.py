@@ -280,7 +280,7 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
                 *p.kernel_arrays(),
                 *pairs,
                 self._pp,
-                *self._wall_args(p),
+                self._wall_args(p),
                 fpar,
                 ipar,
                 ebuf,
@@ -310,7 +310,8 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
             ipar[13] = offset + int(ipar[7]) - start
             status[0] = 0
 
-    def _wall_args(self, p: ParticleState):
+    def _wall_args(self, p: ParticleState) -> tuple[np.ndarray, ...]:
+        """The ``walls`` tuple of :func:`engine.advance` for the state ``p``."""
         return (
             self._wtype,
             self._wip,
