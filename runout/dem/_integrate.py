@@ -53,42 +53,17 @@ from runout.dem.walls import wall_contacts
 
 
 @njit(cache=True, error_model="numpy")
-def _update_rows(
-    i0,
-    i1,
-    x,
-    v,
-    w,
-    rad,
-    mass,
-    inertia,
-    vol,
-    fixed,
-    mat,
-    image,
-    xb,
-    ufl,
-    fext,
-    pe,
-    pbuf,
-    walls,
-    fpar,
-    ipar,
-    wcount,
-    wfn,
-    bad,
-    red,
-    wred,
-    store,
-):
+def _update_rows(i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, wred, store):
     """Gather, walls, body forces, damping and integration of particles ``i0 <= i < i1``.
 
     The chunk's sums go to ``red[0:NRU]`` and its wall forces to ``wred[wall]`` (see
     :func:`particle_update`); ``wcount[i]``, ``wfn[i]``: number of wall contacts of
     particle ``i`` and the sum of their ``|F_n|``. With ``store``, every particle's share
     of the energy sums goes to ``pe[i]`` (``PE_*`` columns), for the open-system ledger.
-    ``walls``: the wall arrays (:func:`runout.dem.engine.advance`).
+    ``state``, ``walls``: the particle and the wall arrays
+    (:func:`runout.dem.engine.advance`).
     """
+    x, v, w, rad, mass, inertia, vol, _density, fixed, mat, image, xb, ufl, fext, pe, _order = state
     wtype, wip, wfp, wdata, woff, wlen, wslot, wnslot, wpp, wht, whr, whn, scratch = walls
     nw = wtype.shape[0]
     nt = pbuf.shape[0]

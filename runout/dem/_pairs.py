@@ -21,37 +21,17 @@ __all__ = ["pair_forces"]
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _pair_rows(
-    i0,
-    i1,
-    x,
-    v,
-    w,
-    rad,
-    im,
-    ia,
-    mat,
-    ptr,
-    nbr,
-    psh,
-    shtab,
-    ht,
-    hr,
-    fb,
-    pst,
-    pp,
-    dt,
-    olim,
-    rolling,
-    red,
-):
+def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, rolling, red):
     """Forces of the pairs of rows ``i0 <= i < i1`` of the half list.
 
     Sums into the force buffer ``fb[i]`` (force, torque) and the chunk's totals
     ``red[0:5]``; ``pst[k] = (overlap, normal force)`` of pair ``k``. The branch vector of
     pair ``k`` is ``x_i − x_j + shtab[psh[k]]`` (its periodic image, fixed between
-    rebuilds: :func:`runout.dem.neighbours.scan_pairs`).
+    rebuilds: :func:`runout.dem.neighbours.scan_pairs`). ``state``, ``pairs``: the particle
+    and the pair arrays (:func:`runout.dem.engine.advance`).
     """
+    x, v, w, rad, mat = state[0], state[1], state[2], state[3], state[9]  # KERNEL_FIELDS
+    ptr, nbr, psh, ht, hr, pst = pairs
     e_n = 0.0
     e_t = 0.0
     d_dash = 0.0
@@ -220,28 +200,7 @@ def _pair_rows(
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def pair_forces(
-    x,
-    v,
-    w,
-    rad,
-    im,
-    ia,
-    mat,
-    ptr,
-    nbr,
-    psh,
-    shtab,
-    ht,
-    hr,
-    pbuf,
-    pst,
-    pp,
-    dt,
-    olim,
-    rolling,
-    red,
-):
+def pair_forces(state, im, ia, pairs, shtab, pbuf, pp, dt, olim, rolling, red):
     """Forces of all listed pairs, accumulated into the per-thread buffers ``pbuf[t, i]``.
 
     Parallel over chunks of ``CHUNK`` rows. ``pst[k]``: overlap and normal force of pair
@@ -251,27 +210,19 @@ def pair_forces(
     above ``olim`` times the smaller radius. ``im``, ``ia``: inverse mass and inverse
     rolling inertia ``1/(I + m R²)`` of every particle, 0 for fixed ones.
     """
-    n = x.shape[0]
+    n = state[0].shape[0]
     for c in prange((n + CHUNK - 1) // CHUNK):
         i0 = np.int64(c) * CHUNK
+        i1 = min(np.int64(n), i0 + CHUNK)
         _pair_rows(
             i0,
-            min(np.int64(n), i0 + CHUNK),
-            x,
-            v,
-            w,
-            rad,
+            i1,
+            state,
             im,
             ia,
-            mat,
-            ptr,
-            nbr,
-            psh,
+            pairs,
             shtab,
-            ht,
-            hr,
             pbuf[numba.get_thread_id()],
-            pst,
             pp,
             dt,
             olim,

@@ -14,9 +14,7 @@ from runout.dem.neighbours import build_grid_box, scan_pairs, transfer_history, 
 
 
 @njit(cache=True, error_model="numpy")
-def _rebuild(
-    x, rad, fixed, image, xb, ptr, nbr, ht, hr, renum, lo, length, periodic, skin, sort, par
-):
+def _rebuild(state, pairs, renum, lo, length, periodic, skin, sort, par):
     """New Verlet list with the pair histories carried over, or a renumbering to apply first.
 
     With ``sort``, when the particles are not in the order of their cells, nothing is built
@@ -26,10 +24,14 @@ def _rebuild(
     number of every old particle (empty: no renumbering since the old list), through which
     the pair histories are carried.
 
-    Returns ``(ptr, nbr, psh, ht, hr, pst, perm, grid)``; ``perm`` is empty when the list
-    was built; ``grid = (box, nc, cell_start, cell_particles)`` is the cell grid it was
-    built from (:func:`runout.dem.neighbours.build_grid_box`).
+    ``state``, ``pairs``: the particle arrays and the old list with its per-pair arrays
+    (:func:`runout.dem.engine.advance`). Returns ``(pairs, perm, grid)``: the new list (the
+    old one when a renumbering is returned), ``perm``, empty when the list was built, and
+    ``grid = (box, nc, cell_start, cell_particles)``, the cell grid it was built from
+    (:func:`runout.dem.neighbours.build_grid_box`).
     """
+    x, rad, fixed, image, xb = state[0], state[3], state[8], state[10], state[11]  # KERNEL_FIELDS
+    ptr, nbr, ht, hr = pairs[0], pairs[1], pairs[3], pairs[4]
     n = x.shape[0]
     wrap_positions(x, image, lo, length, periodic)
     nc, cell_of, cell_start, cell_particles, box = build_grid_box(
@@ -38,16 +40,7 @@ def _rebuild(
     if sort:
         for q in range(n):
             if cell_particles[q] != q:
-                return (
-                    ptr,
-                    nbr,
-                    np.zeros(0, dtype=np.int8),
-                    ht,
-                    hr,
-                    np.zeros((0, 2)),
-                    cell_particles,
-                    (box, nc, cell_start, cell_particles),
-                )
+                return pairs, cell_particles, (box, nc, cell_start, cell_particles)
     new_of_old = renum
     if renum.shape[0] == 0:
         new_of_old = np.arange(n)
@@ -74,12 +67,7 @@ def _rebuild(
         xb[i, 1] = x[i, 1]
         xb[i, 2] = x[i, 2]
     return (
-        nptr,
-        nnbr,
-        npsh,
-        nht,
-        nhr,
-        np.zeros((np_, 2)),
+        (nptr, nnbr, npsh, nht, nhr, np.zeros((np_, 2))),
         np.zeros(0, dtype=np.int64),
         (box, nc, cell_start, cell_particles),
     )

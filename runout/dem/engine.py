@@ -86,32 +86,7 @@ __all__ = ["E_FIELDS", "advance", "pair_forces", "particle_update"]
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def particle_update(
-    x,
-    v,
-    w,
-    rad,
-    mass,
-    inertia,
-    vol,
-    fixed,
-    mat,
-    image,
-    xb,
-    ufl,
-    fext,
-    pe,
-    pbuf,
-    walls,
-    fpar,
-    ipar,
-    wcount,
-    wfn,
-    bad,
-    red,
-    wred,
-    store,
-):
+def particle_update(state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, wred, store):
     """Gather, walls, body forces, damping and integration of every particle (parallel).
 
     Chunk ``c``'s sums in ``red[c]``: kinetic (shadow) translational and rotational
@@ -120,66 +95,23 @@ def particle_update(
     halves of the trapezoidal works of the contact, mass-damping, local-damping and fluid
     forces, the gravitational energy at the new positions, and the counts of particles
     beyond half the skin and in a bad state (``R_*`` indices). ``wred[c, wall]``: the force
-    of the wall on the chunk's particles.
+    of the wall on the chunk's particles. ``state``, ``walls``: the particle and the wall
+    arrays (:func:`advance`).
     """
-    n = x.shape[0]
+    n = state[0].shape[0]
     for c in prange((n + CHUNK - 1) // CHUNK):
         i0 = np.int64(c) * CHUNK
+        i1 = min(np.int64(n), i0 + CHUNK)
         _update_rows(
-            i0,
-            min(np.int64(n), i0 + CHUNK),
-            x,
-            v,
-            w,
-            rad,
-            mass,
-            inertia,
-            vol,
-            fixed,
-            mat,
-            image,
-            xb,
-            ufl,
-            fext,
-            pe,
-            pbuf,
-            walls,
-            fpar,
-            ipar,
-            wcount,
-            wfn,
-            bad,
-            red[c],
-            wred[c],
-            store,
+            i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red[c], wred[c], store
         )
 
 
 @njit(cache=True, error_model="numpy")
 def advance(
     nsteps,
-    x,
-    v,
-    w,
-    rad,
-    mass,
-    inertia,
-    vol,
-    density,
-    fixed,
-    mat,
-    image,
-    xb,
-    ufl,
-    fext,
-    pe,
-    order,
-    ptr,
-    nbr,
-    psh,
-    ht,
-    hr,
-    pst,
+    state,
+    pairs,
     pp,
     walls,
     fpar,
@@ -208,8 +140,15 @@ def advance(
     14 fluid viscosity, 15 overlap limit (fraction of the radius), 16 energy growth limit,
     17 reference energy, 18 reference gravitational energy, 19 start time, 20 kinetic
     energy of the particles moving with the fluid.
-    ``order[i]``: the particle id of row ``i``. ``renum``: the new row of every old row
-    when the caller renumbered the particles since the last list was built (empty: none).
+    ``state``: the particle arrays as one tuple, in the order of
+    :data:`runout.dem.state.KERNEL_FIELDS`: ``(x, v, w, rad, mass, inertia, vol, density,
+    fixed, mat, image, xb, ufl, fext, pe, order)``
+    (:meth:`runout.dem.state.ParticleState.kernel_arrays`); ``order[i]`` is the particle id
+    of row ``i``. ``pairs``: the half Verlet list and its
+    per-pair arrays, ``(ptr, nbr, psh, ht, hr, pst)`` (CSR rows, neighbours, periodic image
+    codes, tangential springs, rolling angles, overlap and normal force). ``renum``: the
+    new row of every old row when the caller renumbered the particles since the last list
+    was built (empty: none).
 
     ``walls``: the walls and their contacts as one tuple ``(wtype, wip, wfp, wdata, woff,
     wlen, wslot, wnslot, wpp, wht, whr, whn, scratch)`` — per wall its type, integer and
@@ -228,11 +167,14 @@ def advance(
     rebuild, the call returns before that step with ``status[0] = RENUMBER`` and the cell
     order ``perm``: the caller permutes every per-particle array
     (:class:`runout.dem.state.ParticleState`) and calls again for the remaining steps with
-    ``renum``. Returns the (possibly rebuilt) neighbour-list arrays, the requested
-    renumbering and the cell grid of the last list built in the call,
-    ``(ptr, nbr, psh, ht, hr, pst, perm, (box, nc, cell_start, cell_particles))``
-    (``perm`` empty when none; the grid's arrays empty when no list was built).
+    ``renum``. Returns the (possibly rebuilt) ``pairs``, the requested renumbering and the
+    cell grid of the last list built in the call,
+    ``(pairs, perm, (box, nc, cell_start, cell_particles))`` (``perm`` empty when none; the
+    grid's arrays empty when no list was built).
     """
+    # the arrays of state (in the order of KERNEL_FIELDS) used here
+    x, v, rad, mass, inertia, vol = state[0], state[1], state[3], state[4], state[5], state[6]
+    fixed, image = state[8], state[10]
     n = x.shape[0]
     nw = walls[0].shape[0]
     periodic = np.zeros(3, dtype=np.bool_)
@@ -280,23 +222,8 @@ def advance(
     for it in range(nsteps):
         store = it == nsteps - 1  # per-particle energy shares at the last step
         if ipar[5] != 0:
-            nptr, nnbr, npsh, nht, nhr, npst, perm, ngrid = _rebuild(
-                x,
-                rad,
-                fixed,
-                image,
-                xb,
-                ptr,
-                nbr,
-                ht,
-                hr,
-                renum,
-                lo,
-                length,
-                periodic,
-                skin,
-                sort,
-                par,
+            npairs, perm, ngrid = _rebuild(
+                state, pairs, renum, lo, length, periodic, skin, sort, par
             )
             if perm.shape[0] > 0:
                 # renumbering needed: the caller permutes the particles and calls again
@@ -304,62 +231,16 @@ def advance(
                 status[1] = ipar[7]
                 status[2] = -1
                 status[3] = -1
-                return ptr, nbr, psh, ht, hr, pst, perm, grid
-            ptr, nbr, psh, ht, hr, pst = nptr, nnbr, npsh, nht, nhr, npst
+                return pairs, perm, grid
+            pairs = npairs
             grid = ngrid
             renum = noperm  # used up: later lists start from this one
             pg_img = _image_energy(mass, vol, fixed, image, fpar, ipar)
             ipar[5] = 0
             ipar[6] += 1
         if par:
-            pair_forces(
-                x,
-                v,
-                w,
-                rad,
-                im,
-                ia,
-                mat,
-                ptr,
-                nbr,
-                psh,
-                shtab,
-                ht,
-                hr,
-                pbuf,
-                pst,
-                pp,
-                dt,
-                olim,
-                rolling,
-                redp,
-            )
-            particle_update(
-                x,
-                v,
-                w,
-                rad,
-                mass,
-                inertia,
-                vol,
-                fixed,
-                mat,
-                image,
-                xb,
-                ufl,
-                fext,
-                pe,
-                pbuf,
-                walls,
-                fpar,
-                ipar,
-                wcount,
-                wfn,
-                bad,
-                redu,
-                wred,
-                store,
-            )
+            pair_forces(state, im, ia, pairs, shtab, pbuf, pp, dt, olim, rolling, redp)
+            particle_update(state, pbuf, walls, fpar, ipar, wcount, wfn, bad, redu, wred, store)
         elif n > 0:
             # serial: rows of the half list and particle updates fused chunk by chunk —
             # particle i's force is complete once rows <= i are done (later rows only hold
@@ -369,46 +250,12 @@ def advance(
                 c0 = np.int64(ch) * SCHUNK
                 c1 = min(np.int64(n), c0 + SCHUNK)
                 _pair_rows(
-                    c0,
-                    c1,
-                    x,
-                    v,
-                    w,
-                    rad,
-                    im,
-                    ia,
-                    mat,
-                    ptr,
-                    nbr,
-                    psh,
-                    shtab,
-                    ht,
-                    hr,
-                    pbuf[0],
-                    pst,
-                    pp,
-                    dt,
-                    olim,
-                    rolling,
-                    redp[ch],
+                    c0, c1, state, im, ia, pairs, shtab, pbuf[0], pp, dt, olim, rolling, redp[ch]
                 )
                 _update_rows(
                     c0,
                     c1,
-                    x,
-                    v,
-                    w,
-                    rad,
-                    mass,
-                    inertia,
-                    vol,
-                    fixed,
-                    mat,
-                    image,
-                    xb,
-                    ufl,
-                    fext,
-                    pe,
+                    state,
                     pbuf,
                     walls,
                     fpar,
@@ -424,11 +271,11 @@ def advance(
         book_step(ebuf, tot, e_n, e_t, d_dash, d_fric, pg_img, fpar, ipar, it, dt)
         # blow-up checks
         if tot[R_BAD] > 0 or nover > 0:
-            blow_up(bad, ptr, nbr, pst, rad, nover, ipar, status)
-            return ptr, nbr, psh, ht, hr, pst, noperm, grid
+            blow_up(bad, pairs[0], pairs[1], pairs[5], rad, nover, ipar, status)
+            return pairs, noperm, grid
         if energy_growth(ebuf, tot, pg_img, fpar, mass, v, ipar, status):
-            return ptr, nbr, psh, ht, hr, pst, noperm, grid
+            return pairs, noperm, grid
         if tot[R_FAR] > 0:
             ipar[5] = 1
         ipar[9] = 1
-    return ptr, nbr, psh, ht, hr, pst, noperm, grid
+    return pairs, noperm, grid

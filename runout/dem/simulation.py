@@ -277,8 +277,8 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         while True:
             out = engine.advance(
                 nsteps - (int(ipar[13]) - offset),
-                *p.kernel_arrays(),
-                *pairs,
+                p.kernel_arrays(),
+                pairs,
                 self._pp,
                 self._wall_args(p),
                 fpar,
@@ -293,12 +293,12 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
                 status,
                 renum,
             )
-            pairs = out[:6]
-            if p is self._p and out[7][1].size:  # a list was built: keep its grid
-                self._last_grid = (*out[7], p.n)
+            pairs = out[0]
+            if p is self._p and out[2][1].size:  # a list was built: keep its grid
+                self._last_grid = (*out[2], p.n)
             if status[0] != RENUMBER:
                 return pairs
-            perm = out[6]
+            perm = out[1]
             new_of_old = np.empty(p.n, dtype=np.int64)
             new_of_old[perm] = np.arange(p.n)
             # composed with a renumbering that no list has used yet

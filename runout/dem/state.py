@@ -24,8 +24,8 @@ SLOTS = -1  # placeholder in a field's trailing shape: the number of wall-histor
 class Field:
     """One per-particle array: its name, dtype and the shape of one row.
 
-    ``kernel`` marks the fields passed to :func:`runout.dem.engine.advance` as the leading
-    positional arguments, in the order of :data:`FIELDS`. ``renumbered=False`` marks
+    ``kernel`` marks the fields passed to :func:`runout.dem.engine.advance` in its ``state``
+    tuple, in the order of :data:`FIELDS`. ``renumbered=False`` marks
     per-step outputs and scratch that the engine overwrites before it reads them again
     after a renumbering (which happens at the start of a step, inside a kernel call that
     goes on to that step's end): :meth:`ParticleState.permute` skips them.
@@ -39,7 +39,7 @@ class Field:
 
 
 FIELDS: tuple[Field, ...] = (
-    # the state the integrator reads and writes (the leading arguments of engine.advance)
+    # the state the integrator reads and writes (the state tuple of engine.advance)
     Field("x", np.float64, (3,), kernel=True),  # centre (wrapped on periodic axes)
     Field("v", np.float64, (3,), kernel=True),  # velocity at the last half step
     Field("w", np.float64, (3,), kernel=True),  # angular velocity at the last half step
@@ -115,7 +115,7 @@ class ParticleState:
         return self._n
 
     def kernel_arrays(self) -> tuple[np.ndarray, ...]:
-        """The arrays :func:`runout.dem.engine.advance` takes first, in its order."""
+        """The ``state`` tuple of :func:`runout.dem.engine.advance`: the kernel fields."""
         return tuple(self._buf[name][: self._n] for name in KERNEL_FIELDS)
 
     def _reserve(self, cap: int) -> None:
