@@ -44,20 +44,8 @@ def _rebuild(state, pairs, renum, lo, length, periodic, skin, sort, par):
     new_of_old = renum
     if renum.shape[0] == 0:
         new_of_old = np.arange(n)
-    nptr, nnbr, npsh = scan_pairs(
-        x,
-        rad,
-        fixed,
-        skin,
-        length,
-        periodic,
-        nc,
-        cell_of,
-        cell_start,
-        cell_particles,
-        sort,
-        par,
-    )
+    cells = (nc, cell_of, cell_start, cell_particles)
+    nptr, nnbr, npsh = scan_pairs(x, rad, fixed, skin, length, periodic, cells, sort, par)
     np_ = nnbr.shape[0]
     nht = np.empty((np_, 3))
     nhr = np.empty((np_, 3))

@@ -269,29 +269,15 @@ def _offsets(nca, per):
 
 
 @njit(cache=True, error_model="numpy")
-def _scan_rows(
-    i0,
-    i1,
-    x,
-    rad,
-    fixed,
-    skin,
-    length,
-    periodic,
-    nc,
-    cell_of,
-    cell_start,
-    cell_particles,
-    sorted_cells,
-    ptr,
-    nbr,
-    shift,
-    count_only,
-):
+def _scan_rows(i0, i1, scan, ptr, nbr, shift, count_only):
     """Count (or list and sort) the neighbours ``j > i`` of the particles ``i0 <= i < i1``.
 
+    ``scan``: the inputs of :func:`scan_pairs` as one flat tuple, ``(x, rad, fixed, skin,
+    length, periodic, nc, cell_of, cell_start, cell_particles, sorted_cells)`` (a tuple
+    nested in it would not pass into the parallel loop of :func:`_scan_parallel`).
     ``shift[k]``: the periodic image code of pair ``k`` (see :func:`scan_pairs`).
     """
+    x, rad, fixed, skin, length, periodic, nc, cell_of, cell_start, cell_particles, srt = scan
     px, py, pz = periodic[0], periodic[1], periodic[2]
     lx, ly, lz = length[0], length[1], length[2]
     ilx, ily, ilz = 1.0 / lx, 1.0 / ly, 1.0 / lz
@@ -329,7 +315,7 @@ def _scan_rows(
                     elif a2 < 0 or a2 >= nc[2]:
                         continue
                     c = (a0 * nc[1] + a1) * nc[2] + a2
-                    if sorted_cells and c < ci:
+                    if srt and c < ci:
                         continue  # all its particles are below i
                     for q in range(cell_start[c], cell_start[c + 1]):
                         j = cell_particles[q]
@@ -375,67 +361,21 @@ def _scan_rows(
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def _scan_parallel(
-    x,
-    rad,
-    fixed,
-    skin,
-    length,
-    periodic,
-    nc,
-    cell_of,
-    cell_start,
-    cell_particles,
-    sorted_cells,
-    ptr,
-    nbr,
-    shift,
-    count_only,
-):
-    n = x.shape[0]
+def _scan_parallel(scan, ptr, nbr, shift, count_only):
+    n = scan[0].shape[0]
     for c in prange((n + 255) // 256):
         i0 = np.int64(c) * 256
-        _scan_rows(
-            i0,
-            min(np.int64(n), i0 + 256),
-            x,
-            rad,
-            fixed,
-            skin,
-            length,
-            periodic,
-            nc,
-            cell_of,
-            cell_start,
-            cell_particles,
-            sorted_cells,
-            ptr,
-            nbr,
-            shift,
-            count_only,
-        )
+        _scan_rows(i0, min(np.int64(n), i0 + 256), scan, ptr, nbr, shift, count_only)
 
 
 @njit(cache=True, error_model="numpy")
-def scan_pairs(
-    x,
-    rad,
-    fixed,
-    skin,
-    length,
-    periodic,
-    nc,
-    cell_of,
-    cell_start,
-    cell_particles,
-    sorted_cells,
-    parallel,
-):
+def scan_pairs(x, rad, fixed, skin, length, periodic, cells, sorted_cells, parallel):
     """Half Verlet list (CSR) from a cell grid (:func:`build_grid`).
 
-    ``sorted_cells``: the particles are numbered in cell order (``cell_particles`` is the
-    identity), so only the neighbouring cells ``c' >= c`` are scanned. ``parallel``: scan
-    the particles in parallel.
+    ``cells``: the grid, ``(nc, cell_of, cell_start, cell_particles)`` (as returned by
+    :func:`build_grid`). ``sorted_cells``: the particles are numbered in cell order
+    (``cell_particles`` is the identity), so only the neighbouring cells ``c' >= c`` are
+    scanned. ``parallel``: scan the particles in parallel.
 
     Returns
     -------
@@ -452,45 +392,12 @@ def scan_pairs(
     ptr = np.zeros(n + 1, dtype=np.int64)
     nbr = np.empty(0, dtype=np.int64)
     shift = np.empty(0, dtype=np.int8)
+    scan = (x, rad, fixed, skin, length, periodic, *cells, sorted_cells)  # flat
     for count_only in (True, False):
         if parallel:
-            _scan_parallel(
-                x,
-                rad,
-                fixed,
-                skin,
-                length,
-                periodic,
-                nc,
-                cell_of,
-                cell_start,
-                cell_particles,
-                sorted_cells,
-                ptr,
-                nbr,
-                shift,
-                count_only,
-            )
+            _scan_parallel(scan, ptr, nbr, shift, count_only)
         elif n > 0:
-            _scan_rows(
-                np.int64(0),
-                np.int64(n),
-                x,
-                rad,
-                fixed,
-                skin,
-                length,
-                periodic,
-                nc,
-                cell_of,
-                cell_start,
-                cell_particles,
-                sorted_cells,
-                ptr,
-                nbr,
-                shift,
-                count_only,
-            )
+            _scan_rows(np.int64(0), np.int64(n), scan, ptr, nbr, shift, count_only)
         if count_only:
             for i in range(n):
                 ptr[i + 1] += ptr[i]
@@ -526,25 +433,12 @@ def build_verlet(x, rad, fixed, skin, lo, length, periodic, parallel=False):
     nbr : int64[npairs]
         Neighbours ``j > i`` of ``i`` are ``nbr[ptr[i]:ptr[i + 1]]``, ascending.
     """
-    nc, cell_of, cell_start, cell_particles = build_grid(x, rad, skin, lo, length, periodic)
+    cells = build_grid(x, rad, skin, lo, length, periodic)
     # flags read from an array: plain bool values (a literal True/False would make Numba
     # compile scan_pairs a second time for the literal type)
     flags = np.zeros(2, dtype=np.bool_)
     flags[1] = parallel
-    ptr, nbr, _ = scan_pairs(
-        x,
-        rad,
-        fixed,
-        skin,
-        length,
-        periodic,
-        nc,
-        cell_of,
-        cell_start,
-        cell_particles,
-        flags[0],
-        flags[1],
-    )
+    ptr, nbr, _ = scan_pairs(x, rad, fixed, skin, length, periodic, cells, flags[0], flags[1])
     return ptr, nbr
 
 
