@@ -81,51 +81,24 @@ from runout.dem._layout import (
 
 @njit(cache=True, error_model="numpy")
 def _store_shares(
-    row,
-    mi,
-    ii,
-    mg,
-    xi,
-    imi,
-    vx0,
-    vy0,
-    vz0,
-    vx1,
-    vy1,
-    vz1,
-    wx0,
-    wy0,
-    wz0,
-    wx1,
-    wy1,
-    wz1,
-    cfx,
-    cfy,
-    cfz,
-    ctx,
-    cty,
-    ctz,
-    dfx,
-    dfy,
-    dfz,
-    lfx,
-    lfy,
-    lfz,
-    ltx,
-    lty,
-    ltz,
-    fe,
-    ewn,
-    ewt,
-    fpar,
-    ipar,
+    row, mi, ii, mg, xi, imi, v0, v1, w0, w1, cf, ct, df, lf, lt, fe, ewn, ewt, fpar, ipar
 ):
     """One particle's shares of the energy sums of :func:`_update_rows` (the same terms).
 
     ``row``: its ``pe`` row; ``xi``, ``imi``: its position (before the drift) and periodic
-    image; the velocities before (0) and after (1) the kick; the contact, drag and local
-    damping forces and torques; ``fe`` its external force.
+    image; the velocities ``v0``, ``w0`` before and ``v1``, ``w1`` after the kick; the
+    contact force and torque ``cf``, ``ct``, the drag ``df`` and the local damping force and
+    torque ``lf``, ``lt`` (each a tuple of three components); ``fe`` its external force.
     """
+    vx0, vy0, vz0 = v0
+    vx1, vy1, vz1 = v1
+    wx0, wy0, wz0 = w0
+    wx1, wy1, wz1 = w1
+    cfx, cfy, cfz = cf
+    ctx, cty, ctz = ct
+    dfx, dfy, dfz = df
+    lfx, lfy, lfz = lf
+    ltx, lty, ltz = lt
     dt = fpar[0]
     hdt = 0.5 * dt
     am = fpar[4]
