@@ -178,10 +178,11 @@ def copy_active(src, dst, lo, hi, j0, j1, pad, parallel=True):
     (Parallel kernels take arrays, not tuples: writes through a tuple unpacked
     inside a Numba parfor are lost.)
     """
+    args = (src[0], src[1], src[2], dst[0], dst[1], dst[2], lo, hi, j0, j1, pad)
     if parallel:
-        _copy3(src[0], src[1], src[2], dst[0], dst[1], dst[2], lo, hi, j0, j1, pad)
+        _copy3(*args)
     else:
-        _copy3_serial(src[0], src[1], src[2], dst[0], dst[1], dst[2], lo, hi, j0, j1, pad)
+        _copy3_serial(*args)
 
 
 @njit(cache=True)
@@ -192,13 +193,12 @@ def measure(state, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, 
     (:func:`~runout.depthavg._measures.measure_row`)."""
     V, PX, PY = state
     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, _ = rows
+    args = (V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival,
+            lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r)  # fmt: skip
     if parallel:
-        _measure(V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival,
-                 lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r)  # fmt: skip
+        _measure(*args)
     else:
-        _measure_serial(V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr,
-                        arrival, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r,
-                        new_r)  # fmt: skip
+        _measure_serial(*args)
 
 
 def _measure_kernel(
@@ -302,54 +302,46 @@ def _stage(
     fill_ghosts(V, PX, PY, ghosts, max(0, r0 - 3), r1 + 3)
     record = not heun_final  # the first stage's source is the accepted state at time t
     hmax, smax, pmax, tarr = peaks
+    # each kernel's arguments written once, for its parallel or its serial twin
+    args = (
+        V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, w0, w1, g, thr, True, V1, PX1, PY1,
+        UX, UY, BX, BY, record, t, rho, arrival, hmax, smax, pmax, tarr,
+    )  # fmt: skip
     if parallel:
-        prepare(
-            V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, w0, w1, g, thr, True, V1, PX1, PY1,
-            UX, UY, BX, BY, record, t, rho, arrival, hmax, smax, pmax, tarr,
-        )  # fmt: skip
+        prepare(*args)
     else:
-        prepare_serial(
-            V, PX, PY, z, c2, cth, gx, gy, st, lo, hi, w0, w1, g, thr, True, V1, PX1, PY1,
-            UX, UY, BX, BY, record, t, rho, arrival, hmax, smax, pmax, tarr,
-        )  # fmt: skip
+        prepare_serial(*args)
     fill_looped_weights(BX, BY, ghosts)
     chunks = np.empty(parts + 1, dtype=np.int64)
     split_rows(lo, hi, r0, r1, parts, chunks)
     buffers = np.zeros((parts, BUFFER_ROWS, V.shape[1]))
+    args = (
+        V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
+        lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
+        XM, YM, PX1, PY1, held, heun_final, base[0], base[1], base[2], DPX, DPY,
+        hxx, hxy, hyy, curvature, ADX, ADY, bent,
+    )  # fmt: skip
     if parallel:
-        sweep(
-            V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
-            lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
-            XM, YM, PX1, PY1, held, heun_final, base[0], base[1], base[2], DPX, DPY,
-            hxx, hxy, hyy, curvature, ADX, ADY, bent,
-        )  # fmt: skip
+        sweep(*args)
     else:
-        sweep_serial(
-            V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
-            lo, hi, chunks, buffers, order, g, thr, theta, dt, dx, dy, kind, params,
-            XM, YM, PX1, PY1, held, heun_final, base[0], base[1], base[2], DPX, DPY,
-            hxx, hxy, hyy, curvature, ADX, ADY, bent,
-        )  # fmt: skip
+        sweep_serial(*args)
     fill_looped_flags(held, fac, ghosts)
+    args = (V, st, lo, hi, r0, r1, dt, dx, dy, XM, YM, held, fac, ADX, ADY)
     if parallel:
-        outflow_factors(V, st, lo, hi, r0, r1, dt, dx, dy, XM, YM, held, fac, ADX, ADY)
+        outflow_factors(*args)
     else:
-        outflow_factors_serial(V, st, lo, hi, r0, r1, dt, dx, dy, XM, YM, held, fac, ADX, ADY)
+        outflow_factors_serial(*args)
     fill_looped_flags(held, fac, ghosts)
+    args = (
+        V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
+        final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
+        rows[4], rows[5], ra, rb, chunks, buffers, ADX, ADY, peaks[3], arrival,
+        rows[6], rows[7], kacc, rows[8], watch, UX, UY, track, fluxes,
+    )  # fmt: skip
     if parallel:
-        mass_update(
-            V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
-            final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
-            rows[4], rows[5], ra, rb, chunks, buffers, ADX, ADY, peaks[3], arrival,
-            rows[6], rows[7], kacc, rows[8], watch, UX, UY, track, fluxes,
-        )  # fmt: skip
+        mass_update(*args)
     else:
-        mass_update_serial(
-            V, st, lo, hi, dt, dx, dy, thr, cth, XM, YM, held, fac, V1, PX1, PY1, outflow,
-            final, heun_final, base[0], c2, gx, gy, g, rows[0], rows[1], rows[2], rows[3],
-            rows[4], rows[5], ra, rb, chunks, buffers, ADX, ADY, peaks[3], arrival,
-            rows[6], rows[7], kacc, rows[8], watch, UX, UY, track, fluxes,
-        )  # fmt: skip
+        mass_update_serial(*args)
     return outflow[r0:r1].sum()
 
 
@@ -521,12 +513,12 @@ def advance(
                 break
     # the peaks of the last accepted state (each step records its starting state)
     par = threads > 1 and bounds[B.CELLS] >= PARALLEL_MIN_CELLS
+    args = (state[0], state[1], state[2], cth, gx, gy, st, lo, hi, t, rho, arrival,
+            peaks[0], peaks[1], peaks[2], peaks[3])  # fmt: skip
     if par:
-        record_peaks(state[0], state[1], state[2], cth, gx, gy, st, lo, hi, t, rho, arrival,
-                     peaks[0], peaks[1], peaks[2], peaks[3])  # fmt: skip
+        record_peaks(*args)
     else:
-        record_peaks_serial(state[0], state[1], state[2], cth, gx, gy, st, lo, hi, t, rho,
-                            arrival, peaks[0], peaks[1], peaks[2], peaks[3])  # fmt: skip
+        record_peaks_serial(*args)
     if status < 0:
         status = REACHED if t >= t_stop else BUDGET
     return t, steps, status
