@@ -109,23 +109,9 @@ def particle_update(state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, wred,
 
 @njit(cache=True, error_model="numpy")
 def advance(
-    nsteps,
-    state,
-    pairs,
-    pp,
-    walls,
-    fpar,
-    ipar,
-    ebuf,
-    wimp,
-    winst,
-    wpeak,
-    wcount,
-    wfn,
-    bad,
-    status,
-    renum,
-):
+    nsteps, state, pairs, pp, walls, fpar, ipar, ebuf, wimp, winst, wpeak, wcount, wfn, bad,
+    status, renum,
+):  # fmt: skip
     """Run ``nsteps`` steps (see the module docstring).
 
     ``ipar``: 0–2 periodic flags, 3 dim, 4 fluid on, 5 rebuild flag (in/out),
