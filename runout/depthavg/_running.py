@@ -114,7 +114,25 @@ class RunMixin:
             callback(self)
         return self._time
 
-    def _advance(self, target: float, stop_at_rest: bool, bar=None, start: float = 0.0) -> int:
+    def _run_steps(self, max_steps: int, target: float, stop_at_rest: bool = False) -> int:
+        """Take at most ``max_steps`` steps towards ``target`` (the last one clipped to it).
+
+        For a driver that looks at the state between steps (the continuum–DEM coupling):
+        the steps are those :meth:`run_until` takes to the same targets, the grid fields
+        are neither re-read nor written (call ``_sync_in`` before the first call and
+        ``_write_fields`` when they are needed). Returns the driver's status (``AT_REST``
+        when ``stop_at_rest`` and everything came to rest).
+        """
+        return self._advance(target, stop_at_rest, budget=max_steps)
+
+    def _advance(
+        self,
+        target: float,
+        stop_at_rest: bool,
+        bar=None,
+        start: float = 0.0,
+        budget: int | None = None,
+    ) -> int:
         grid = self._grid
         inflow = self._inflow_arrays()
         previous = numba.get_num_threads()
@@ -166,7 +184,7 @@ class RunMixin:
                     self._params,
                     self._time,
                     target,
-                    STEP_BUDGET,
+                    STEP_BUDGET if budget is None else int(budget),
                     self._acc,
                     self._where,
                     self._fluxes,
@@ -184,7 +202,7 @@ class RunMixin:
                     bar.refresh()
                 if status in (drv.NON_FINITE, drv.ENERGY_GROWTH):
                     self._fail(status)
-                if status != drv.BUDGET:
+                if status != drv.BUDGET or budget is not None:
                     return status
         finally:
             if self.threads is not None:

@@ -19,6 +19,8 @@ from runout.constants import SOLVER_DEFAULTS as D
 __all__ = [
     "BOUNDARY_KINDS",
     "SIDES",
+    "STRUCTURE_KINDS",
+    "DemConfig",
     "EnsembleConfig",
     "InflowConfig",
     "OutputConfig",
@@ -27,8 +29,12 @@ __all__ = [
     "RheologyConfig",
     "RunConfig",
     "Scene",
+    "StructureConfig",
     "TerrainConfig",
+    "ZoneConfig",
 ]
+
+STRUCTURE_KINDS = ("box", "cylinder")
 
 BOUNDARY_KINDS = ("open", "closed", "periodic")
 SIDES = ("north", "south", "east", "west")
@@ -158,6 +164,52 @@ class EnsembleConfig:
 
 
 @dataclass(frozen=True)
+class StructureConfig:
+    """``[[dem.zones.structures]]``: a wall inside a zone, standing on the terrain.
+
+    ``kind`` ``"box"`` (a check dam, a wall: ``half_extents`` along x, y and up) or
+    ``"cylinder"`` (a pier: vertical, ``radius``, ``height``); ``center`` is its map
+    position ``[x, y]``; its base is the lowest terrain under its footprint.
+    """
+
+    kind: str
+    center: tuple[float, float]
+    half_extents: tuple[float, float, float] | None = None
+    radius: float | None = None
+    height: float | None = None
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class ZoneConfig:
+    """``[[dem.zones]]``: one DEM zone (see :class:`runout.coupling.Zone`)."""
+
+    polygon: tuple[tuple[float, float], ...]
+    grain_diameter: float = 0.5
+    solid_fraction: float = 0.6
+    grain_density: float = 2650.0
+    margin_cells: int = 2
+    carve_margin: float = 0.0
+    structures: tuple[StructureConfig, ...] = ()
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class DemConfig:
+    """``[dem]``: the DEM zones of a coupled run.
+
+    ``enabled = false`` runs the scene continuum-only (its zones ignored);
+    ``fluid_density`` (kg/m³, 0: dry grains) enters the zones' bulk density, which must
+    equal the rheology's.
+    """
+
+    zones: tuple[ZoneConfig, ...] = ()
+    enabled: bool = True
+    fluid_density: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
 class Scene:
     """A validated scene: what to run and where to write it.
 
@@ -172,6 +224,7 @@ class Scene:
     run: RunConfig = field(default_factory=RunConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     ensemble: EnsembleConfig | None = None
+    dem: DemConfig | None = None
     name: str = "scene"
     description: str = ""
     source: Path | None = None
@@ -195,6 +248,8 @@ class Scene:
         out = {
             k: plain(getattr(self, k)) for k in ("terrain", "release", "rheology", "run", "output")
         }
+        if self.dem is not None:  # (scenes without one keep their hash)
+            out["dem"] = plain(self.dem)
         out["scene"] = {"name": self.name, "description": self.description}
         return out
 

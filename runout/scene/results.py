@@ -207,9 +207,39 @@ class ResultWriter:
             value = flow.moving_volume() if key is None else balance.get(key, np.nan)
             self.nc[name][i] = float(value)
         self.write_peaks()
+        names = getattr(flow, "structure_names", None)
+        if names:
+            self._write_structures(i, names, *flow.structure_forces())
         self.count += 1
         self.last_time = float(flow.time)
         self.nc.sync()
+
+    def _write_structures(self, i: int, names, mean: NDArray, peak: NDArray) -> None:
+        """The forces on the structures of a coupled run at snapshot ``i``."""
+        nc = self.nc
+        if "structure__force" not in nc.variables:
+            nc.createDimension("structure", len(names))
+            nc.createDimension("axis", 3)
+            v = nc.createVariable("structure", str, ("structure",))
+            for k, name in enumerate(names):
+                v[k] = name
+            v.setncattr("long_name", "structure (zone/structure)")
+            a = nc.createVariable("axis", str, ("axis",))
+            for k, name in enumerate(("x", "y", "z")):
+                a[k] = name
+            f = nc.createVariable("structure__force", "f8", ("time", "structure", "axis"),
+                                  fill_value=np.nan)  # fmt: skip
+            f.setncatts({"units": "N", "long_name": "mean force of the grains on the structure "
+                         "over the interval ending at this time (from the impulse)"})  # fmt: skip
+            p = nc.createVariable("structure__force_peak", "f8", ("time", "structure"),
+                                  fill_value=np.nan)  # fmt: skip
+            p.setncatts({"units": "N", "long_name": "largest force magnitude on the structure "
+                         "within the interval ending at this time"})  # fmt: skip
+            self._force_peak = np.zeros(len(names))
+        nc["structure__force"][i, :, :] = mean
+        nc["structure__force_peak"][i, :] = peak
+        self._force_peak = np.maximum(self._force_peak, peak)
+        nc.setncattr("structure_force_peak_N", self._force_peak.tolist())
 
     def write_peaks(self, deposit: bool = False) -> None:
         """Write the peak fields present on the grid (and the deposit if asked)."""

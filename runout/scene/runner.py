@@ -422,6 +422,21 @@ def run_prepared(
         curvature=run.curvature,
         **({"threads": run.threads} if run.threads else {}),
     )
+    model = flow
+    dem = scene.dem
+    if dem is not None and dem.enabled and dem.zones:
+        from runout.coupling import CoupledFlow
+        from runout.coupling.scene import zones_from_config
+        from runout.dem import Fluid
+
+        try:
+            zones = zones_from_config(dem, grid)
+            fluid = Fluid(density=dem.fluid_density) if dem.fluid_density > 0 else None
+            model = CoupledFlow(flow, zones, fluid=fluid, seed=dem.seed)
+        except (TypeError, ValueError) as exc:
+            raise SceneError(
+                f"[dem] {exc}", key="dem", source=str(scene.source or scene.name)
+            ) from exc
     for inflow in release.inflows:
         flow.add_inflow(inflow.nodes, inflow.times, inflow.discharges)
     held = float(flow.total_volume())
@@ -467,7 +482,7 @@ def run_prepared(
     try:
         with sigterm, writer:
             try:
-                reached = flow.run_until(
+                reached = model.run_until(
                     run.end_time,
                     output_interval=tick,
                     callback=on_tick,
@@ -482,10 +497,10 @@ def run_prepared(
                     attrs={"wall_time": _time.perf_counter() - started},
                 )
                 raise
-            if writer.last_time is None or float(flow.time) > writer.last_time:
-                writer.write_snapshot(flow)
+            if writer.last_time is None or float(model.time) > writer.last_time:
+                writer.write_snapshot(model)
             wall = _time.perf_counter() - started
-            summary = _summary(prepared, flow, wall, status)
+            summary = _summary(prepared, model, wall, status)
             writer.finish(
                 status=status,
                 attrs={

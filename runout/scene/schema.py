@@ -37,6 +37,7 @@ from typing import Any
 
 from runout.constants import SOLVER_DEFAULTS as D
 from runout.fields import PEAK_FIELDS, SNAPSHOT_FIELDS
+from runout.scene._dem_schema import parse_dem
 from runout.scene.config import (
     BOUNDARY_KINDS,
     SIDES,
@@ -71,9 +72,7 @@ __all__ = [
     "parse_scene",
 ]
 
-RESERVED_SECTIONS = {
-    "dem": "the DEM zones of the continuum–DEM coupling",
-}
+RESERVED_SECTIONS: dict[str, str] = {}
 """Sections that later work fills; a scene that has one is refused, not silently run without it."""
 
 
@@ -206,7 +205,7 @@ def _parse(data, text, base, label, source, overrides) -> Scene:
                 key=key,
                 source=label,
             )
-    known = {"scene", "terrain", "release", "rheology", "run", "output", "ensemble"}
+    known = {"scene", "terrain", "release", "rheology", "run", "output", "ensemble", "dem"}
     for key in data:
         if key not in known:
             import difflib
@@ -237,6 +236,7 @@ def _parse(data, text, base, label, source, overrides) -> Scene:
     run = _run(table("run"), terrain)
     output = _output(table("output"), source, name)
     ensemble = _ensemble(table("ensemble")) if "ensemble" in data else None
+    dem = parse_dem(table("dem")) if "dem" in data else None
     return Scene(
         terrain=terrain,
         release=release,
@@ -244,6 +244,7 @@ def _parse(data, text, base, label, source, overrides) -> Scene:
         run=run,
         output=output,
         ensemble=ensemble,
+        dem=dem,
         name=name,
         description=description,
         source=source.resolve() if source else None,

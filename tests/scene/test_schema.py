@@ -162,7 +162,17 @@ BAD = [
     ({"output.fields": 'fields = ["flow__depth"]'}, "output.fields", "flow__thickness"),
     ({"output.maps": 'maps = ["flow__speed"]'}, "output.maps", "flow__speed_max"),
     ({"output.raster_format": 'raster_format = "png"'}, "output.raster_format", "'asc'"),
-    ({"dem.zones": "zones = []"}, "dem", "not yet supported"),
+    ({"dem.zones": "zones = 3"}, "dem.zones", "[[dem.zones]]"),
+    (
+        {"dem.zones": "[[dem.zones]]\npolygon = [[0, 0], [1, 1]]"},
+        "dem.zones[0].polygon",
+        "three points",
+    ),
+    (
+        {"dem.zones": "[[dem.zones]]\npolygon = [[0, 0], [1, 0], [1, 1]]\nsolid_fraction = 0.9"},
+        "dem.zones[0].solid_fraction",
+        "<= 0.74",
+    ),
     ({"ensemble.members": "members = 10"}, "ensemble.members", "unknown key"),
     ({"ensemble.n": "n = 4"}, "ensemble.n", "[ensemble.sample]"),
     (

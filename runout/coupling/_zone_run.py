@@ -1,0 +1,418 @@
+"""One zone during a coupled run: its DEM, its hand-off and its ledger.
+
+The exchange, at every step of the continuum while the zone is awake:
+
+1. **Capture.** Whatever the continuum moved into the zone's cells during the step is
+   removed from it (:meth:`DepthAveragedFlow.remove_material`) and added to the cell's
+   *pending* bulk volume and momentum. (The continuum's step is CFL-limited, so that
+   material lies in the zone's first ring of cells: the insertion buffer is one cell.)
+2. **Birth.** While a cell's pending volume holds the bulk volume ``V_s / φ`` of its next
+   grain, a grain is born in a free slot of the cell's column (:mod:`._insertion`) with
+   the pending material's velocity, made tangent to the bed: map components ``(u, v)``
+   and vertical ``u ∂z/∂x + v ∂z/∂y``. Its mass is ``ρ_bulk V_s / φ``, so that the
+   momentum handed over, bulk volume × velocity, is the grain's map momentum divided by
+   ``ρ_bulk``. What is left stays pending (no mass is rounded away). A column without a
+   free slot defers the birth: the inlet *backs up* — the pending volume grows (reported
+   as ``pending`` and its peak as ``peak_pending``) while the continuum upstream keeps
+   flowing in, not feeling the jam.
+3. **DEM.** The zone's :class:`runout.dem.Simulation` runs to the continuum's time at its
+   own step.
+4. **Release.** Grains whose centre's nearest node is outside the zone are removed; their
+   bulk volume and map momentum (of the velocity's part tangent to the bed) enter that
+   node's cell (:meth:`DepthAveragedFlow.add_material`), or, where that node is not a core
+   node (off the grid, a closed edge), leave the domain as the zone's outflow. The
+   kinetic energy of the bed-normal and rotational motion this discards is logged.
+
+The interstitial fluid travels with the grains: a grain carries the pore fluid of its
+bulk volume (its density is ``ρ_bulk / φ``) and its contacts carry the mixture's total
+stress — as the continuum's rheologies do, with no pore pressure —, so that the DEM and
+the continuum agree on what drives and what resists the material. No buoyancy or drag of
+a fluid moving relative to the grains is applied.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from runout.constants import GRAVITY
+from runout.coupling._insertion import GAP, free_slots
+from runout.coupling.zone import (
+    Zone,
+    ZoneCells,
+    basal_friction,
+    carved_elevation,
+    default_grain_material,
+)
+from runout.depthavg._layout import PAD
+
+__all__ = ["ZoneLedger", "ZoneRun"]
+
+
+@dataclass
+class ZoneLedger:
+    """Volumes (m³, bulk) and momentum (m³·m/s, map x, y) through a zone."""
+
+    captured: float = 0.0
+    released: float = 0.0
+    outflow: float = 0.0
+    born: int = 0
+    removed: int = 0
+    peak_pending: float = 0.0
+    momentum_captured: NDArray = field(default_factory=lambda: np.zeros(2))
+    momentum_born: NDArray = field(default_factory=lambda: np.zeros(2))
+    momentum_released: NDArray = field(default_factory=lambda: np.zeros(2))
+    discarded_energy: float = 0.0
+    born_energy_grains: float = 0.0
+    born_energy_continuum: float = 0.0
+
+
+class ZoneRun:
+    """The state of one zone in a :class:`~runout.coupling.CoupledFlow`."""
+
+    def __init__(self, zone: Zone, cells: ZoneCells, flow, bulk_density: float, seed: int):
+        self.zone = zone
+        self.cells = cells
+        self.flow = flow
+        self.bulk_density = bulk_density
+        self.material = None
+        self.sim = None
+        self._awake = False
+        self.ledger = ZoneLedger()
+        self.rng = np.random.default_rng(seed)
+        self.pass_through = False
+        grid = flow.grid
+        self.ncols = grid.shape[1]
+        nodes = cells.nodes
+        self.rows = nodes // self.ncols + PAD
+        self.cols = nodes % self.ncols + PAD
+        self.mrows = cells.margin // self.ncols + PAD
+        self.mcols = cells.margin % self.ncols + PAD
+        self.index = np.full(grid.number_of_nodes, -1, dtype=np.int64)
+        self.index[nodes] = np.arange(nodes.size)
+        self.pend_v = np.zeros(nodes.size)
+        self.pend_p = np.zeros((nodes.size, 2))
+        sizes, fractions = zone.grain_sizes()
+        self.sizes, self.fractions = sizes, fractions
+        self.next_d = self._draw(nodes.size)
+        self.spacing = float(sizes.max()) * (1.0 + GAP)
+        self.grain_density = bulk_density / zone.solid_fraction
+        # the zone's fields (coarse-grained from the grains, at its nodes)
+        k = nodes.size
+        self.thickness = np.zeros(k)
+        self.velocity = np.zeros((k, 2))
+        self.speed = np.zeros(k)
+        self.peak_thickness = np.zeros(k)
+        self.peak_speed = np.zeros(k)
+        self.peak_pressure = np.zeros(k)
+        self.arrival = np.full(k, np.nan)
+        self.history: list[tuple[float, int, float, float]] = []
+
+    # -- grains --------------------------------------------------------------------------
+    def _draw(self, n: int) -> NDArray:
+        """Diameters of the next grains: by number, so that the solid volume of each size
+        follows its fraction."""
+        if self.sizes.size == 1:
+            return np.full(n, self.sizes[0])
+        by_number = self.fractions / self.sizes**3
+        by_number /= by_number.sum()
+        return self.rng.choice(self.sizes, size=n, p=by_number)
+
+    def bulk_volume_of(self, diameter) -> NDArray:
+        """Bulk volume ``V_s / φ`` (m³) a grain of ``diameter`` carries."""
+        return np.pi / 6.0 * np.asarray(diameter) ** 3 / self.zone.solid_fraction
+
+    @property
+    def awake(self) -> bool:
+        """Whether the zone has woken (its DEM, or its pass-through, runs)."""
+        return self._awake
+
+    def reached(self) -> bool:
+        """Material in the zone or its margin (it wakes a dormant zone)."""
+        V = self.flow._state[0]
+        return bool(
+            np.any(V[self.mrows, self.mcols] > 0.0) or np.any(V[self.rows, self.cols] > 0.0)
+        )
+
+    def wake(self) -> None:
+        """Build the zone's DEM: the terrain window as a heightfield, the structures."""
+        self._awake = True
+        if self.pass_through:
+            return
+        from runout.dem import Heightfield, Simulation
+
+        grid = self.flow.grid
+        mu = basal_friction(self.flow.rheology)
+        mat = self.zone.material or default_grain_material(
+            float(self.sizes @ self.fractions), self.bulk_density, 0.5 if mu is None else mu
+        )
+        self.material = mat
+        sim = Simulation(dim=3, gravity=(0.0, 0.0, -GRAVITY))
+        terrain = grid
+        if self.zone.structures:  # the DEM's terrain without them
+            from landlab import RasterModelGrid
+
+            terrain = RasterModelGrid(
+                grid.shape,
+                xy_spacing=(grid.dx, grid.dy),
+                xy_of_lower_left=(float(grid.x_of_node[0]), float(grid.y_of_node[0])),
+            )
+            terrain.add_field(
+                "topographic__elevation",
+                carved_elevation(grid, self.zone.structures, self.zone.carve_margin),
+                at="node",
+            )
+        hf = Heightfield(terrain, bounds=self.cells.bounds)
+        sim.add_wall(hf, material=mat)
+        for s in self.zone.structures:
+            sim.add_wall(s, material=mat)
+        x, y, z, _ = hf.window()
+        self.bed = (z, float(x[0]), float(y[0]), float(grid.dx), float(grid.dy))
+        # the steepest slope of the window's triangles near each node sets the clearance
+        zx = np.abs(np.diff(z, axis=1)) / grid.dx
+        zy = np.abs(np.diff(z, axis=0)) / grid.dy
+        steep = np.zeros_like(z)
+        steep[:, :-1] = np.maximum(steep[:, :-1], zx)
+        steep[:, 1:] = np.maximum(steep[:, 1:], zx)
+        steep[:-1, :] = np.maximum(steep[:-1, :], zy)
+        steep[1:, :] = np.maximum(steep[1:, :], zy)
+        # a triangle's gradient has both components: bound its magnitude
+        self.window_slope = float(np.sqrt(2.0) * steep.max())
+        self.sim = sim
+        self.sim.time = self.flow.time
+
+    # -- the exchange ----------------------------------------------------------------------
+    def capture(self) -> None:
+        """Move the continuum's material in the zone's cells to the pending store."""
+        flow = self.flow
+        V = flow._state[0]
+        wet = np.flatnonzero(V[self.rows, self.cols] > 0.0)
+        if wet.size == 0:
+            return
+        vol, mom = flow.remove_material(self.cells.nodes[wet])
+        self.pend_v[wet] += vol
+        self.pend_p[wet] += mom
+        self.ledger.captured += float(vol.sum())
+        self.ledger.momentum_captured += mom.sum(axis=0)
+        if self.pass_through:
+            self.ledger.outflow += float(self.pend_v.sum())
+            self.pend_v[:] = 0.0
+            self.pend_p[:] = 0.0
+
+    def birth(self) -> int:
+        """Turn pending volume into grains where a cell holds a grain's bulk volume."""
+        if self.sim is None:
+            return 0
+        need = self.bulk_volume_of(self.next_d)
+        cells = np.flatnonzero(self.pend_v >= need)
+        if cells.size == 0:
+            self.ledger.peak_pending = max(self.ledger.peak_pending, float(self.pend_v.sum()))
+            return 0
+        flow, grid, sim = self.flow, self.flow.grid, self.sim
+        geo = flow._geometry
+        pos = sim.positions
+        tree = cKDTree(pos) if pos.shape[0] else None
+        rmax = 0.5 * float(self.sizes.max())
+        new_x, new_v, new_d = [], [], []
+        x_of, y_of = np.asarray(grid.x_of_node), np.asarray(grid.y_of_node)
+        for c in cells.tolist():
+            node = int(self.cells.nodes[c])
+            # how many grains the cell's pending volume holds, the sizes drawn ahead
+            diam = [float(self.next_d[c])]
+            total = self.bulk_volume_of(diam[0])
+            while True:
+                d_next = float(self._draw(1)[0])
+                if total + self.bulk_volume_of(d_next) > self.pend_v[c] + 1e-15:
+                    break
+                diam.append(d_next)
+                total += self.bulk_volume_of(d_next)
+            r = 0.5 * float(max(diam))
+            clearance = r * math.sqrt(1.0 + self.window_slope**2) + GAP * 2.0 * r
+            slots = free_slots(
+                len(diam),
+                (float(x_of[node]), float(y_of[node])),
+                (float(grid.dx), float(grid.dy)),
+                self.spacing,
+                clearance,
+                self.bed,
+                tree,
+                (r + rmax) * (1.0 + GAP),
+                self.rng,
+            )
+            k = slots.shape[0]
+            if k == 0:
+                continue
+            diam_k = np.asarray(diam[:k])
+            vb = self.bulk_volume_of(diam_k)
+            u = self.pend_p[c] / self.pend_v[c]
+            j, i = self.rows[c], self.cols[c]
+            w = geo.gx[j, i] * u[0] + geo.gy[j, i] * u[1]
+            v3 = np.tile([u[0], u[1], w], (k, 1))
+            self.pend_v[c] -= vb.sum()
+            self.pend_p[c] -= vb.sum() * u
+            self.ledger.momentum_born += vb.sum() * u
+            e_cont = 0.5 * self.bulk_density * vb.sum() * float(u @ u + w * w)
+            self.ledger.born_energy_continuum += e_cont
+            self.next_d[c] = diam[k] if k < len(diam) else float(self._draw(1)[0])
+            new_x.append(slots)
+            new_v.append(v3)
+            new_d.append(diam_k)
+        self.ledger.peak_pending = max(self.ledger.peak_pending, float(self.pend_v.sum()))
+        if not new_x:
+            return 0
+        xs, vs, ds = np.concatenate(new_x), np.concatenate(new_v), np.concatenate(new_d)
+        sim.add_particles(
+            xs, 0.5 * ds, density=self.grain_density, velocities=vs, material=self.material
+        )
+        m = self.grain_density * np.pi / 6.0 * ds**3
+        self.ledger.born_energy_grains += float(0.5 * (m * (vs * vs).sum(axis=1)).sum())
+        self.ledger.born += int(ds.size)
+        return int(ds.size)
+
+    def run_dem(self, t: float) -> None:
+        """Advance the zone's DEM to time ``t`` (s), at its own step."""
+        if self.sim is None:
+            return
+        sim = self.sim
+        if sim.positions.shape[0] == 0:
+            sim.time = t
+            return
+        n = math.floor((t - sim.time) / sim.dt + 0.5)
+        if n > 0:
+            sim.step(n)
+
+    def release(self) -> None:
+        """Hand the grains that left the zone to the continuum (or the outflow)."""
+        if self.sim is None:
+            return
+        sim, flow, grid = self.sim, self.flow, self.flow.grid
+        pos = sim.positions
+        if pos.shape[0] == 0:
+            return
+        nr, nc = grid.shape
+        x0, y0 = float(grid.x_of_node[0]), float(grid.y_of_node[0])
+        ci = np.rint((pos[:, 0] - x0) / grid.dx).astype(np.int64)
+        ri = np.rint((pos[:, 1] - y0) / grid.dy).astype(np.int64)
+        on = (ci >= 0) & (ci < nc) & (ri >= 0) & (ri < nr)
+        node = np.where(on, ri * nc + ci, -1)
+        inside = np.zeros(pos.shape[0], dtype=bool)
+        inside[on] = self.cells.inside[node[on]]
+        out = np.flatnonzero(~inside)
+        if out.size == 0:
+            return
+        ids = sim.particle_ids[out]
+        dest = node[out]
+        with warnings.catch_warnings():  # the coupling goes by ids, never by rows
+            warnings.simplefilter("ignore", FutureWarning)
+            gone = sim.remove_particles(ids)
+        m = gone.masses
+        vb = m / self.bulk_density
+        v = gone.velocities
+        core = np.zeros(out.size, dtype=bool)
+        status = np.asarray(grid.status_at_node)
+        core[dest >= 0] = status[dest[dest >= 0]] == grid.BC_NODE_IS_CORE
+        geo = flow._geometry
+        dj = np.where(dest >= 0, dest // nc, 0) + PAD
+        di = np.where(dest >= 0, dest % nc, 0) + PAD
+        gx, gy = geo.gx[dj, di], geo.gy[dj, di]
+        # the velocity's part tangent to the bed (normal n ∝ (−gx, −gy, 1))
+        norm2 = 1.0 + gx**2 + gy**2
+        vn = (-gx * v[:, 0] - gy * v[:, 1] + v[:, 2]) / norm2
+        vt = v - vn[:, None] * np.column_stack((-gx, -gy, np.ones_like(gx)))
+        ke_total = 0.5 * m * (v * v).sum(axis=1)
+        ke_spin = 0.5 * (0.4 * m * gone.radii**2) * (gone.spins * gone.spins).sum(axis=1)
+        ke_kept = 0.5 * m * (vt * vt).sum(axis=1)
+        self.ledger.discarded_energy += float((ke_total - ke_kept + ke_spin).sum())
+        self.ledger.removed += int(out.size)
+        mom = vb[:, None] * vt[:, :2]
+        self.ledger.momentum_released += mom[core].sum(axis=0)
+        self.ledger.outflow += float(vb[~core].sum())
+        if np.any(core):
+            targets, where = np.unique(dest[core], return_inverse=True)
+            vol = np.bincount(where, weights=vb[core], minlength=targets.size)
+            mx = np.bincount(where, weights=mom[core, 0], minlength=targets.size)
+            my = np.bincount(where, weights=mom[core, 1], minlength=targets.size)
+            flow.add_material(targets, vol, np.column_stack((mx, my)))
+            self.ledger.released += float(vol.sum())
+
+    # -- structures ----------------------------------------------------------------------
+    def structure_forces(self, t: float) -> tuple[NDArray, NDArray]:
+        """Mean force (N) on each structure since the last call, and the peak magnitude."""
+        n = len(self.zone.structures)
+        if n == 0:
+            return np.zeros((0, 3)), np.zeros(0)
+        if self.sim is None:
+            self._force_t = t
+            return np.zeros((n, 3)), np.zeros(n)
+        walls = slice(1, 1 + n)  # wall 0 is the terrain
+        impulse = self.sim.wall_impulses[walls]
+        last = getattr(self, "_impulse", np.zeros((n, 3)))
+        t0 = getattr(self, "_force_t", t)
+        span = t - t0
+        mean = (impulse - last) / span if span > 0.0 else np.zeros((n, 3))
+        peak = self.sim.wall_force_peaks(reset=True)[walls]
+        self._impulse = impulse
+        self._force_t = t
+        self.peak_force = np.maximum(getattr(self, "peak_force", np.zeros(n)), peak)
+        return mean, peak
+
+    # -- measures ------------------------------------------------------------------------
+    def particle_volume(self) -> float:
+        """Bulk volume (m³) of the zone's grains."""
+        if self.sim is None or self.sim.positions.shape[0] == 0:
+            return 0.0
+        return float(self.sim.masses.sum()) / self.bulk_density
+
+    def pending_volume(self) -> float:
+        """Bulk volume (m³) captured but not yet born."""
+        return float(self.pend_v.sum())
+
+    def max_speed(self) -> float:
+        """Largest grain speed (m/s)."""
+        if self.sim is None or self.sim.positions.shape[0] == 0:
+            return 0.0
+        v = self.sim.velocities
+        return float(np.sqrt((v * v).sum(axis=1)).max())
+
+    def coarse_grain(self, t: float, arrival_threshold: float) -> None:
+        """The zone's fields from its grains and its pending material (each grain's bulk
+        volume and momentum to the node nearest its centre: the weights sum to one on the
+        zone's nodes, so the zone's volume is its grains' bulk volume plus the pending)."""
+        k = self.cells.nodes.size
+        grid = self.flow.grid
+        # the pending material is where it was captured, at the continuum's velocity
+        vol = self.pend_v.copy()
+        px, py = self.pend_p[:, 0].copy(), self.pend_p[:, 1].copy()
+        geo = self.flow._geometry
+        gx, gy = geo.gx[self.rows, self.cols], geo.gy[self.rows, self.cols]
+        pz = gx * px + gy * py
+        if self.sim is not None and self.sim.positions.shape[0]:
+            pos, vel = self.sim.positions, self.sim.velocities
+            nc = grid.shape[1]
+            x0, y0 = float(grid.x_of_node[0]), float(grid.y_of_node[0])
+            node = np.rint((pos[:, 1] - y0) / grid.dy).astype(np.int64) * nc + np.rint(
+                (pos[:, 0] - x0) / grid.dx
+            ).astype(np.int64)
+            at = self.index[node]
+            vb = self.sim.masses / self.bulk_density
+            vol += np.bincount(at, weights=vb, minlength=k)
+            px += np.bincount(at, weights=vb * vel[:, 0], minlength=k)
+            py += np.bincount(at, weights=vb * vel[:, 1], minlength=k)
+            pz += np.bincount(at, weights=vb * vel[:, 2], minlength=k)
+        self.thickness[:] = vol / (grid.dx * grid.dy) * geo.cth[self.rows, self.cols]
+        wet = vol > 0.0
+        safe = np.where(wet, vol, 1.0)
+        self.velocity[:, 0] = np.where(wet, px / safe, 0.0)
+        self.velocity[:, 1] = np.where(wet, py / safe, 0.0)
+        vz = np.where(wet, pz / safe, 0.0)
+        self.speed[:] = np.sqrt(self.velocity[:, 0] ** 2 + self.velocity[:, 1] ** 2 + vz**2)
+        self.peak_thickness = np.maximum(self.peak_thickness, self.thickness)
+        self.peak_speed = np.maximum(self.peak_speed, self.speed)
+        self.peak_pressure = np.maximum(self.peak_pressure, self.bulk_density * self.speed**2)
+        arrived = np.isnan(self.arrival) & (self.thickness > arrival_threshold)
+        self.arrival[arrived] = t

@@ -1,0 +1,368 @@
+"""A depth-averaged run with DEM zones: :class:`CoupledFlow`.
+
+The depth-averaged solver runs the whole scene; each :class:`~runout.coupling.Zone`
+sleeps until material reaches its margin, then holds its material as DEM grains (see
+:mod:`runout.coupling._zone_run` for the hand-off). :class:`CoupledFlow` is a
+:class:`runout.flowmodel.FlowModel`: the scene runner, the result writer and the maps
+drive it as they drive the continuum alone.
+
+Time. While every zone sleeps, the continuum takes exactly the steps of a run without
+the zones (one compiled step per call, the margins looked at between steps: the
+continuum's CFL-limited step moves material less than a cell, and the margin is at
+least one cell wide). Once a zone is awake, every continuum step is an exchange: the
+capture, the births, the zone's DEM run to the continuum's time at its own critical
+step, the release. The continuum's step is further limited so that no grain moves more
+than half a cell between exchanges (the grains leaving the zone are found at every
+exchange, before they can cross the margin, which the DEM's terrain window covers).
+
+Fields. Inside an awake zone the continuum holds no material; the output fields there
+(thickness, velocity, speed, their peaks, the arrival time and the deposit) are
+coarse-grained from the grains, written to the grid whenever the callback runs and at
+the end, and put back to the continuum's own values before it runs again.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from runout.coupling._zone_run import ZoneRun
+from runout.coupling.zone import Zone
+from runout.depthavg import _driver as drv
+
+__all__ = ["DENSITY_TOLERANCE", "CoupledFlow"]
+
+DENSITY_TOLERANCE = 1e-3
+"""Relative difference allowed between a zone's bulk density and the rheology's."""
+
+
+class CoupledFlow:
+    """A :class:`~runout.depthavg.DepthAveragedFlow` with DEM zones.
+
+    Parameters
+    ----------
+    flow : runout.depthavg.DepthAveragedFlow
+        The continuum run (its grid, release and settings); it must not have run yet
+        or may have run without zones.
+    zones : sequence of Zone
+        The DEM zones; they must not overlap.
+    fluid : runout.dem.Fluid, optional
+        The interstitial fluid: its density enters the mixture's bulk density
+        ``φ ρ_grain + (1 − φ) ρ_fluid``, which must equal the rheology's density
+        (within :data:`DENSITY_TOLERANCE`). None: dry grains (``ρ_fluid = 0``). The fluid
+        moves with the grains (see :mod:`runout.coupling._zone_run`).
+    seed : int
+        Seed of the grains' sizes and of the slots' jitter.
+
+    Raises
+    ------
+    ValueError
+        On a zone refused by :meth:`Zone.place`, overlapping zones, or a bulk density
+        that differs from the rheology's (the message gives both numbers and the solid
+        fraction that would match).
+    """
+
+    def __init__(self, flow, zones: Sequence[Zone], fluid=None, seed: int = 0):
+        if not hasattr(flow, "_run_steps"):
+            raise TypeError("flow must be a runout.depthavg.DepthAveragedFlow")
+        zones = list(zones)
+        for k, z in enumerate(zones):
+            if not isinstance(z, Zone):
+                raise TypeError(f"zones[{k}] must be a runout.coupling.Zone")
+        rho_f = 0.0 if fluid is None else float(fluid.density)
+        rho = float(flow.rheology.density)
+        self.flow = flow
+        self.fluid = fluid
+        self._zones: list[ZoneRun] = []
+        taken = np.zeros(flow.grid.number_of_nodes, dtype=bool)
+        for k, z in enumerate(zones):
+            cells = z.place(flow.grid)
+            label = z.name or f"zone {k}"
+            if np.any(taken & cells.inside):
+                raise ValueError(f"{label} overlaps another zone")
+            taken |= cells.inside
+            bulk = z.bulk_density(rho_f)
+            if abs(bulk - rho) > DENSITY_TOLERANCE * rho:
+                phi = (rho - rho_f) / (z.grain_density - rho_f)
+                raise ValueError(
+                    f"{label}: the mixture's bulk density φ ρ_grain + (1 − φ) ρ_fluid = "
+                    f"{z.solid_fraction:g} × {z.grain_density:g} + {1 - z.solid_fraction:g} × "
+                    f"{rho_f:g} = {bulk:.6g} kg/m³ differs from the rheology's density "
+                    f"{rho:.6g} kg/m³; a solid fraction of {phi:.4g} would match"
+                )
+            self._zones.append(ZoneRun(z, cells, flow, rho, seed + k))
+        self._overlaid = False
+        self.timings = {"continuum": 0.0, "dem": 0.0, "exchange": 0.0}
+        """Wall time (s) spent in the continuum's steps, the zones' DEM runs and the
+        exchange (capture, births, release, coarse-graining; the wake-ups included)."""
+
+    # -- the FlowModel protocol -----------------------------------------------------------
+    @property
+    def grid(self):
+        """The continuum's grid (fields inside awake zones from the grains)."""
+        return self.flow.grid
+
+    @property
+    def time(self) -> float:
+        """Simulated time (s)."""
+        return self.flow.time
+
+    @property
+    def steps(self) -> int:
+        """Continuum time steps taken."""
+        return self.flow.steps
+
+    @property
+    def zones(self) -> list[ZoneRun]:
+        """The zones' run states (their ``sim``, ``ledger``, pending volumes)."""
+        return self._zones
+
+    def add_inflow(self, nodes, times, discharges) -> None:
+        """Add an inflow hydrograph at continuum nodes (see the continuum's method)."""
+        self._restore()
+        self.flow.add_inflow(nodes, times, discharges)
+
+    def total_volume(self) -> float:
+        """Bulk volume (m³): the continuum's, the grains' and the pending."""
+        return self.flow.total_volume() + sum(
+            z.particle_volume() + z.pending_volume() for z in self._zones
+        )
+
+    def moving_volume(self) -> float:
+        """Volume (m³) moving faster than the rest speed (continuum and grains)."""
+        vol = self.flow.moving_volume()
+        for z in self._zones:
+            if z.sim is not None and z.sim.positions.shape[0]:
+                v = z.sim.velocities
+                fast = np.sqrt((v * v).sum(axis=1)) > self.flow.rest_speed
+                vol += float(z.sim.masses[fast].sum()) / z.bulk_density
+        return vol
+
+    def mass_balance(self) -> dict[str, float]:
+        """Volumes (m³) of the coupled balance.
+
+        The continuum's keys (its ``exchanged`` is the net volume it gave the zones),
+        ``particles`` and ``pending`` (bulk volume held by the zones), ``zone_outflow``
+        (grains that left the domain) and ``imbalance`` = ``in_domain`` − (released +
+        added + inflow + entrained − outflow − zone_outflow), at round-off for a correct
+        run; ``in_domain`` counts all three stores.
+        """
+        b = self.flow.mass_balance()
+        parts = sum(z.particle_volume() for z in self._zones)
+        pend = sum(z.pending_volume() for z in self._zones)
+        out = sum(z.ledger.outflow for z in self._zones)
+        b["particles"] = parts
+        b["pending"] = pend
+        b["zone_outflow"] = out
+        b["in_domain"] = b["in_domain"] + parts + pend
+        b["imbalance"] = b["in_domain"] - (
+            b["released"] + b["added"] + b["inflow"] + b["entrained"] - b["outflow"] - out
+        )
+        return b
+
+    # -- structures ----------------------------------------------------------------------
+    @property
+    def structure_names(self) -> list[str]:
+        """The structures of all zones, ``"zone/structure"`` (in zone order)."""
+        names = []
+        for k, z in enumerate(self._zones):
+            label = z.zone.name or f"zone {k}"
+            for j, _ in enumerate(z.zone.structures):
+                names.append(f"{label}/structure {j}")
+        return names
+
+    def structure_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """Force on each structure since the previous call (or the start).
+
+        Returns
+        -------
+        mean : ndarray, (n_structures, 3)
+            The mean force vector (N, map x, y and up) of the grains on each structure
+            over the interval, from the impulse.
+        peak : ndarray, (n_structures,)
+            The largest force magnitude (N) within the interval.
+        """
+        means, peaks = [], []
+        for z in self._zones:
+            m, p = z.structure_forces(self.flow.time)
+            means.append(m)
+            peaks.append(p)
+        if not means:
+            return np.zeros((0, 3)), np.zeros(0)
+        return np.concatenate(means), np.concatenate(peaks)
+
+    # -- running ----------------------------------------------------------------------
+    def run_until(
+        self,
+        t_end: float,
+        output_interval: float | None = None,
+        callback: Callable[[CoupledFlow], object] | None = None,
+        progress: bool | None = None,
+        stop_at_rest: bool = True,
+    ) -> float:
+        """Run to ``t_end`` (s) or until the continuum and the grains are at rest.
+
+        Parameters are those of :meth:`runout.depthavg.DepthAveragedFlow.run_until`;
+        ``callback(self)`` runs at the start, at every output time and at the end.
+        """
+        flow = self.flow
+        if not (math.isfinite(t_end) and t_end >= flow.time):
+            raise ValueError(
+                f"t_end must be a finite time >= the current time {flow.time}, got {t_end!r}"
+            )
+        if output_interval is not None and not (
+            output_interval > 0.0 and math.isfinite(output_interval)
+        ):
+            raise ValueError(
+                f"output_interval must be a positive time in s, got {output_interval!r}"
+            )
+        self._restore()
+        flow._sync_in()
+        self._wake_reached()
+        self._call(callback)
+        last_called = flow.time
+        bar = self._bar(t_end, progress)
+        start = flow.time
+        try:
+            while flow.time < t_end:
+                if output_interval is None:
+                    target = t_end
+                else:
+                    k = math.floor(flow.time / output_interval + 1e-9) + 1
+                    target = min(t_end, k * output_interval)
+                rest = self._advance(target, stop_at_rest)
+                if bar is not None:
+                    bar.n = flow.time - start
+                    bar.refresh()
+                if rest:
+                    break
+                if output_interval is not None and flow.time < t_end and callback is not None:
+                    self._call(callback)
+                    last_called = flow.time
+        finally:
+            if bar is not None:
+                bar.close()
+        flow._write_fields()
+        flow.grid.at_node["deposit__thickness"][:] = flow.grid.at_node["flow__thickness"]
+        self._overlay(deposit=True)
+        if callback is not None and flow.time != last_called:
+            callback(self)
+        return flow.time
+
+    def _advance(self, target: float, stop_at_rest: bool) -> bool:
+        """Step to ``target``; True when everything came to rest."""
+        flow = self.flow
+        while flow.time < target:
+            awake = [z for z in self._zones if z.awake]
+            if not awake:
+                clock = time.perf_counter()
+                status = flow._run_steps(1, target, stop_at_rest)
+                self.timings["continuum"] += time.perf_counter() - clock
+                if status in (drv.NON_FINITE, drv.ENERGY_GROWTH):
+                    flow._fail(status)
+                if status == drv.AT_REST:
+                    return True
+                self._wake_reached()
+                continue
+            # an exchange step: no grain moves more than half a cell
+            vmax = max(z.max_speed() for z in awake)
+            cap = target
+            if vmax > 0.0:
+                cap = min(target, flow.time + 0.5 * min(flow.grid.dx, flow.grid.dy) / vmax)
+            quiet = all(z.max_speed() <= flow.rest_speed for z in awake) and not any(
+                z.pending_volume() > 0.0 and z.sim is not None for z in awake
+            )
+            clock = time.perf_counter()
+            status = flow._run_steps(1, cap, stop_at_rest and quiet)
+            if status in (drv.NON_FINITE, drv.ENERGY_GROWTH):
+                flow._fail(status)
+            tick = time.perf_counter()
+            self.timings["continuum"] += tick - clock
+            for z in awake:
+                z.capture()
+                z.birth()
+                tock = time.perf_counter()
+                z.run_dem(flow.time)
+                clock = time.perf_counter()
+                self.timings["dem"] += clock - tock
+                z.release()
+                z.coarse_grain(flow.time, flow.arrival_threshold)
+                self.timings["exchange"] += time.perf_counter() - clock + tock - tick
+                tick = time.perf_counter()
+            self._wake_reached()
+            if status == drv.AT_REST and quiet:
+                return True
+        return False
+
+    def _wake_reached(self) -> None:
+        clock = time.perf_counter()
+        for z in self._zones:
+            if not z.awake and z.reached():
+                z.wake()
+                z.capture()
+                z.birth()
+        self.timings["exchange"] += time.perf_counter() - clock
+
+    # -- fields -------------------------------------------------------------------------
+    def _call(self, callback) -> None:
+        self.flow._write_fields()
+        self._overlay()
+        if callback is not None:
+            try:
+                callback(self)
+            finally:
+                self._restore()
+        else:
+            self._restore()
+
+    def _overlay(self, deposit: bool = False) -> None:
+        """Write the awake zones' coarse-grained fields to the grid."""
+        at = self.flow.grid.at_node
+        for z in self._zones:
+            if not z.awake:
+                continue
+            n = z.cells.nodes
+            at["flow__thickness"][n] = z.thickness
+            at["flow__velocity_x"][n] = z.velocity[:, 0]
+            at["flow__velocity_y"][n] = z.velocity[:, 1]
+            at["flow__speed"][n] = z.speed
+            at["flow__thickness_max"][n] = np.maximum(
+                at["flow__thickness_max"][n], z.peak_thickness
+            )
+            at["flow__speed_max"][n] = np.maximum(at["flow__speed_max"][n], z.peak_speed)
+            at["flow__pressure_max"][n] = np.maximum(at["flow__pressure_max"][n], z.peak_pressure)
+            arr = at["flow__arrival_time"][n]
+            mine = z.arrival
+            use = ~np.isnan(mine) & (np.isnan(arr) | (mine < arr))
+            arr[use] = mine[use]
+            at["flow__arrival_time"][n] = arr
+            if deposit:
+                at["deposit__thickness"][n] = z.thickness
+            self._overlaid = True
+
+    def _restore(self) -> None:
+        """Put the continuum's own values back where the zones' fields were written."""
+        if not self._overlaid:
+            return
+        flow = self.flow
+        at = flow.grid.at_node
+        for z in self._zones:
+            n = z.cells.nodes
+            at["flow__thickness"][n] = flow._written[n]
+            at["flow__velocity_x"][n] = flow._written_velocity[0][n]
+            at["flow__velocity_y"][n] = flow._written_velocity[1][n]
+        self._overlaid = False
+
+    @staticmethod
+    def _bar(t_end, progress):
+        import sys
+
+        show = sys.stderr.isatty() if progress is None else bool(progress)
+        if not show:
+            return None
+        from tqdm.auto import tqdm
+
+        return tqdm(total=float(t_end), unit="s", desc="runout (coupled)", leave=False)
