@@ -194,6 +194,50 @@ class CoupledFlow:
             return np.zeros((0, 3)), np.zeros(0)
         return np.concatenate(means), np.concatenate(peaks)
 
+    # -- the zones' grains ---------------------------------------------------------------
+    @property
+    def zone_names(self) -> list[str]:
+        """The zones' names (``zone k`` for one without)."""
+        return [z.zone.name or f"zone {k}" for k, z in enumerate(self._zones)]
+
+    def zone_summaries(self) -> dict[str, np.ndarray]:
+        """Per zone, now: ``particles`` (count), ``solid_volume`` (m³),
+        ``kinetic_energy`` (J, translation and rotation) and ``pending_volume`` (m³ bulk)."""
+        out = {k: np.zeros(len(self._zones)) for k in
+               ("particles", "solid_volume", "kinetic_energy", "pending_volume")}  # fmt: skip
+        for k, z in enumerate(self._zones):
+            out["pending_volume"][k] = z.pending_volume()
+            sim = z.sim
+            if sim is None or sim.positions.shape[0] == 0:
+                continue
+            m, v, w, r = sim.masses, sim.velocities, sim.spins, sim.radii
+            out["particles"][k] = m.size
+            out["solid_volume"][k] = float((np.pi / 6.0 * (2.0 * r) ** 3).sum())
+            spin = 0.5 * (0.4 * m * r**2 * (w * w).sum(axis=1)).sum()
+            out["kinetic_energy"][k] = float(0.5 * (m * (v * v).sum(axis=1)).sum() + spin)
+        return out
+
+    def write_vtk(self, directory, stem: str = "zone") -> list:
+        """Write each awake zone's grains now as a legacy VTK file for ParaView.
+
+        Files ``{stem}{k}_{time in ms:09d}.vtk`` in ``directory`` (made if needed);
+        returns their paths.
+        """
+        from pathlib import Path
+
+        from runout.dem import write_vtk
+
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        paths = []
+        for k, z in enumerate(self._zones):
+            if z.sim is None:
+                continue
+            sim = z.sim
+            name = directory / f"{stem}{k}_{round(self.time * 1000):09d}.vtk"
+            paths.append(write_vtk(name, sim.positions, sim.radii, sim.velocities))
+        return paths
+
     # -- running ----------------------------------------------------------------------
     def run_until(
         self,

@@ -12,10 +12,11 @@ RANDOM_CLOSE_PACKING = 0.74  # as runout.coupling.zone (not imported: it imports
 
 def parse_dem(t: Table) -> DemConfig:
     """``[dem]`` with its ``[[dem.zones]]`` and their ``[[dem.zones.structures]]``."""
-    t.check_keys({"enabled", "fluid_density", "seed", "zones"})
+    t.check_keys({"enabled", "fluid_density", "seed", "vtk", "zones"})
     enabled = t.boolean("enabled", True)
     fluid = t.number("fluid_density", 0.0, minimum=0.0, unit="kg/m³")
     seed = t.integer("seed", 0, minimum=0)
+    vtk = t.boolean("vtk", False)
     raw = t.raw("zones")
     if raw is None:
         raw = []
@@ -27,7 +28,7 @@ def parse_dem(t: Table) -> DemConfig:
         _zone(Table(item, f"dem.zones[{i}]", t.source, t.base_dir)) for i, item in enumerate(raw)
     )
     t.finish()
-    return DemConfig(zones=zones, enabled=enabled, fluid_density=fluid, seed=seed)
+    return DemConfig(zones=zones, enabled=enabled, fluid_density=fluid, seed=seed, vtk=vtk)
 
 
 def _zone(z: Table) -> ZoneConfig:

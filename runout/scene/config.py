@@ -200,13 +200,15 @@ class DemConfig:
 
     ``enabled = false`` runs the scene continuum-only (its zones ignored);
     ``fluid_density`` (kg/m³, 0: dry grains) enters the zones' bulk density, which must
-    equal the rheology's.
+    equal the rheology's; ``vtk = true`` writes the zones' grains at every snapshot as
+    VTK files (for ParaView) into a folder ``<result stem>_vtk`` next to the result.
     """
 
     zones: tuple[ZoneConfig, ...] = ()
     enabled: bool = True
     fluid_density: float = 0.0
     seed: int = 0
+    vtk: bool = False
 
 
 @dataclass(frozen=True)

@@ -70,6 +70,15 @@ def _attr(value: Any):
     return json.dumps(value, default=str)
 
 
+ZONE_SUMMARIES = {
+    "particles": ("1", "number of grains in the zone"),
+    "solid_volume": ("m3", "solid volume of the zone's grains"),
+    "kinetic_energy": ("J", "kinetic energy of the zone's grains (translation and rotation)"),
+    "pending_volume": ("m3", "bulk volume captured by the zone and not yet born as grains"),
+}
+"""The per-zone summaries a coupled run's result holds over time (``zone__*``)."""
+
+
 class ResultWriter:
     """Stream a run into a CF netCDF file with netCDF4.
 
@@ -210,9 +219,27 @@ class ResultWriter:
         names = getattr(flow, "structure_names", None)
         if names:
             self._write_structures(i, names, *flow.structure_forces())
+        zones = getattr(flow, "zone_names", None)
+        if zones:
+            self._write_zones(i, zones, flow.zone_summaries())
         self.count += 1
         self.last_time = float(flow.time)
         self.nc.sync()
+
+    def _write_zones(self, i: int, names, summary: Mapping[str, NDArray]) -> None:
+        """The DEM zones' grains of a coupled run at snapshot ``i``."""
+        nc = self.nc
+        if "zone" not in nc.dimensions:
+            nc.createDimension("zone", len(names))
+            v = nc.createVariable("zone", str, ("zone",))
+            for k, name in enumerate(names):
+                v[k] = name
+            v.setncattr("long_name", "DEM zone")
+            for key, (units, long_name) in ZONE_SUMMARIES.items():
+                z = nc.createVariable(f"zone__{key}", "f8", ("time", "zone"), fill_value=np.nan)
+                z.setncatts({"units": units, "long_name": long_name})
+        for key in ZONE_SUMMARIES:
+            nc[f"zone__{key}"][i, :] = summary[key]
 
     def _write_structures(self, i: int, names, mean: NDArray, peak: NDArray) -> None:
         """The forces on the structures of a coupled run at snapshot ``i``."""

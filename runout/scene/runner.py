@@ -466,6 +466,9 @@ def run_prepared(
     )
 
     sigterm = _Sigterm()
+    vtk_dir = None
+    if model is not flow and dem is not None and dem.vtk:
+        vtk_dir = prepared.output.parent / f"{prepared.output.stem}_vtk"
 
     def on_tick(f) -> None:
         sigterm.check()
@@ -474,6 +477,8 @@ def run_prepared(
         due = abs(t - k * interval) <= 1e-9 * max(1.0, t)
         if due and (writer.last_time is None or t > writer.last_time):
             writer.write_snapshot(f)
+            if vtk_dir is not None:
+                f.write_vtk(vtk_dir)
             if callback is not None:
                 callback(f)
         bar.update(f, _steps(f))

@@ -101,7 +101,7 @@ def test_zone_in_the_path_runs_from_the_cli(tmp_path, capsys):
     from runout.cli import main
 
     path = _scene(tmp_path, polygon="[[40, 0], [56, 0], [56, 20], [40, 20]]", pier="[48.0, 10.0]",
-                  end_time=6.0)  # fmt: skip
+                  end_time=6.0, dem="vtk = true")  # fmt: skip
     assert main(["run", str(path), "-o", str(tmp_path / "coupled.nc")]) == 0
     out = capsys.readouterr().out
     assert "mass-balance error" in out
@@ -111,3 +111,16 @@ def test_zone_in_the_path_runs_from_the_cli(tmp_path, capsys):
         released = float(ds.attrs["summary_release_volume"])
         assert float(ds.attrs["summary_deposit_volume"]) == pytest.approx(released, rel=1e-9)
         assert float(ds["flow__thickness_max"].sel(x=slice(40, 56)).max()) > 0.05
+        # the pier's load and the zone's grains over time
+        assert ds["structure__force"].dims == ("time", "structure", "axis")
+        assert str(ds["structure"].values[0]) == "pier/structure 0"
+        assert float(ds["structure__force_peak"].max()) > 0.0
+        assert float(ds["structure__force"].sel(axis="x").max()) > 0.0  # pushed downslope
+        assert float(ds["zone__particles"].max()) > 50
+        # the grains' solid volume is φ times their bulk volume
+        n_last = float(ds["zone__particles"].isel(time=-1, zone=0))
+        assert float(ds["zone__solid_volume"].isel(time=-1, zone=0)) == pytest.approx(
+            n_last * np.pi / 6.0 * 0.5**3, rel=1e-12
+        )
+    vtk = sorted((tmp_path / "coupled_vtk").glob("zone0_*.vtk"))
+    assert vtk and "POINTS" in vtk[-1].read_text()
