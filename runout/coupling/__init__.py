@@ -15,6 +15,7 @@ Example
 """
 
 from runout.coupling.coupled import DENSITY_TOLERANCE, CoupledFlow
+from runout.coupling.suggest import ZoneSuggestion, suggest_zones
 from runout.coupling.zone import RANDOM_CLOSE_PACKING, Zone, ZoneCells, default_grain_material
 
 __all__ = [
@@ -23,5 +24,7 @@ __all__ = [
     "CoupledFlow",
     "Zone",
     "ZoneCells",
+    "ZoneSuggestion",
     "default_grain_material",
+    "suggest_zones",
 ]
