@@ -117,8 +117,11 @@ def suggest_zones(
         if cells.sum() < min_cells:
             continue
         drop = float(z[cells].max() - z[cells].min())
-        found.append((grow(cells), f"drop steeper than {steep_angle:g}° (up to "
-                      f"{slope[cells].max():.0f}°, {int(cells.sum())} cells, {drop:.0f} m high)", ()))  # fmt: skip
+        reason = (
+            f"drop steeper than {steep_angle:g}° (up to {slope[cells].max():.0f}°, "
+            f"{int(cells.sum())} cells, {drop:.0f} m high)"
+        )
+        found.append((grow(cells), reason, ()))
 
     if flow_thickness is not None:
         h = np.asarray(flow_thickness, dtype=float).reshape(nr, nc)
@@ -137,8 +140,11 @@ def suggest_zones(
             if cells.sum() < min_cells:
                 continue
             w = float(across[cells].min())
-            found.append((grow(cells), f"constriction {w:.1f} m wide (under {width:g} m; "
-                          f"{w / grain_diameter:.0f} grains of {grain_diameter:g} m)", ()))  # fmt: skip
+            reason = (
+                f"constriction {w:.1f} m wide (under {width:g} m; "
+                f"{w / grain_diameter:.0f} grains of {grain_diameter:g} m)"
+            )
+            found.append((grow(cells), reason, ()))
 
     # merge overlapping findings
     merged: list[list] = []
