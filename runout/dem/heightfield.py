@@ -151,6 +151,15 @@ def heightfield_contacts(ip, fp, z, px, py, pz, rad, out):
     r_hi = min(math.floor((py + rad - y0) / dy), nrows - 2)
     cnt = 0
     r2 = rad * rad
+    # a sphere whose bottom is above every node of the cells it covers touches none of
+    # their triangles (its distance to any of their points is at least pz − z_max ≥ rad):
+    # most grains of a deposit, culled before the closest-point searches
+    z_top = -math.inf
+    for r in range(r_lo, r_hi + 2):
+        for c in range(c_lo, c_hi + 2):
+            z_top = max(z_top, z[r * ncols + c])
+    if pz - rad >= z_top:
+        return 0
     for r in range(r_lo, r_hi + 1):
         for c in range(c_lo, c_hi + 1):
             for t in range(2):
