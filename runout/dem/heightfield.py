@@ -151,14 +151,16 @@ def heightfield_contacts(ip, fp, z, px, py, pz, rad, out):
     r_hi = min(math.floor((py + rad - y0) / dy), nrows - 2)
     cnt = 0
     r2 = rad * rad
-    # a sphere whose bottom is above every node of the cells it covers touches none of
-    # their triangles (its distance to any of their points is at least pz − z_max ≥ rad):
-    # most grains of a deposit, culled before the closest-point searches
+    # a sphere whose bottom is clearly above every node of the cells it covers touches
+    # none of their triangles (its distance to any of their points is at least
+    # pz − z_max > rad): most grains of a deposit, culled before the closest-point
+    # searches. The margin keeps contacts at the onset, decided by rounding in d², exactly
+    # as the full search decides them.
     z_top = -math.inf
     for r in range(r_lo, r_hi + 2):
         for c in range(c_lo, c_hi + 2):
             z_top = max(z_top, z[r * ncols + c])
-    if pz - rad >= z_top:
+    if pz - z_top > rad * (1.0 + 1e-9) + 1e-12 * abs(z_top):
         return 0
     for r in range(r_lo, r_hi + 1):
         for c in range(c_lo, c_hi + 1):
