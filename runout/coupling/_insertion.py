@@ -1,11 +1,10 @@
-"""Where a grain is born: free slots in a cell's column above the terrain.
+"""Where a grain is born: dropped onto the pile in a column of its cell.
 
-The slots of a cell are a square lattice of spacing ``s`` (the largest grain diameter
-times ``1 + GAP``) in the cell's footprint, in layers from the bed up; a slot's centre is
-its clearance above the bed's triangulated surface (the same triangles as
-:class:`runout.dem.Heightfield`), so that a grain born there touches neither the bed nor
-another grain. Slots are taken lowest layer first; a slot is free when no existing
-grain's centre is nearer than the two radii.
+The columns of a cell are a square lattice of spacing ``s`` (the largest grain diameter
+times ``1 + GAP``) in the cell's footprint. A grain comes down a column until it would
+touch the bed's triangulated surface (the same triangles as
+:class:`runout.dem.Heightfield`) or a grain already there (:func:`drop_slots`), so it is
+born on the surface of what the zone holds, touching nothing.
 """
 
 from __future__ import annotations
@@ -16,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["GAP", "MAX_LAYERS", "bed_height", "free_slots"]
+__all__ = ["GAP", "MAX_LAYERS", "bed_height", "drop_slots"]
 
 GAP = 0.02
 """Clearance between born grains, and between a grain and the bed, as a fraction of the
@@ -50,60 +49,71 @@ def bed_height(z: NDArray, x0: float, y0: float, dx: float, dy: float, x, y) -> 
     )
 
 
-def free_slots(
+def drop_slots(
     count: int,
     centre: tuple[float, float],
     cell: tuple[float, float],
     spacing: float,
+    radius: float,
     clearance: float,
     bed: tuple[NDArray, float, float, float, float],
-    tree: cKDTree | None,
+    grains: tuple[cKDTree, NDArray, NDArray] | None,
     reach: float,
     rng: np.random.Generator,
 ) -> NDArray[np.float64]:
-    """Up to ``count`` free slot centres (k, 3) in a cell's column, lowest first.
+    """Up to ``count`` centres (k, 3) in a cell's column, each dropped onto what is there.
+
+    The cell's columns are a square lattice of ``spacing`` (at least the largest
+    diameter times ``1 + GAP``; its origin jittered by ``rng``). In each column a grain of
+    ``radius`` comes down until it would touch the bed (its centre ``clearance`` above
+    it) or a grain already there (its centre ``(r + r_i)(1 + GAP)`` from that grain's);
+    grains go to the lowest columns first, one on top of another in the same column, and
+    no higher than ``MAX_LAYERS`` spacings above the bed (a fuller column waits). So a
+    grain is born touching the surface of the pile, never above it with energy it did not
+    have, and overlapping nothing.
 
     Parameters
     ----------
-    centre, cell
-        The cell's centre and size (m).
-    spacing
-        Lattice spacing (m), at least the largest diameter.
-    clearance
-        Height of a slot's centre above the bed (m): the radius over the cosine of the
-        steepest slope near the cell, plus the gap.
-    bed
-        ``(z, x0, y0, dx, dy)`` of the terrain window.
-    tree
-        Existing grains' centres, or None.
+    grains
+        ``(tree, positions, radii)`` of the existing grains, the tree over their map
+        positions ``(x, y)``; or None.
     reach
-        A slot is taken when no existing centre is nearer than this (m).
-    rng
-        Jitters the lattice's origin in the cell (so that columns do not stack grains on
-        a crystal).
+        Horizontal distance within which an existing grain can be under a column: the
+        new radius plus the largest existing one.
     """
     if count <= 0:
         return np.zeros((0, 3))
     n_x = max(math.floor(cell[0] / spacing), 1)
     n_y = max(math.floor(cell[1] / spacing), 1)
-    free_x = cell[0] - n_x * spacing
-    free_y = cell[1] - n_y * spacing
+    free_x = max(cell[0] - n_x * spacing, 0.0)
+    free_y = max(cell[1] - n_y * spacing, 0.0)
     ox = centre[0] - 0.5 * cell[0] + 0.5 * spacing + rng.uniform(0.0, free_x)
     oy = centre[1] - 0.5 * cell[1] + 0.5 * spacing + rng.uniform(0.0, free_y)
     gx, gy = np.meshgrid(ox + spacing * np.arange(n_x), oy + spacing * np.arange(n_y))
     gx, gy = gx.ravel(), gy.ravel()
-    base = bed_height(*bed, gx, gy) + clearance
-    taken: list[NDArray] = []
-    found = 0
-    for layer in range(MAX_LAYERS):
-        pts = np.column_stack((gx, gy, base + layer * spacing))
-        if tree is not None and tree.n > 0:
-            dist, _ = tree.query(pts, k=1, distance_upper_bound=reach)
-            pts = pts[~(dist < reach)]
-        if pts.shape[0]:
-            take = pts[: count - found]
-            taken.append(take)
-            found += take.shape[0]
-        if found >= count:
+    floor = bed_height(*bed, gx, gy) + clearance
+    top = floor.copy()
+    if grains is not None:
+        tree, pos, rad = grains
+        for j, near in enumerate(tree.query_ball_point(np.column_stack((gx, gy)), reach)):
+            if not near:
+                continue
+            near = np.asarray(near)
+            dh2 = (pos[near, 0] - gx[j]) ** 2 + (pos[near, 1] - gy[j]) ** 2
+            s = (radius + rad[near]) * (1.0 + GAP)
+            under = dh2 < s * s
+            if np.any(under):
+                rest = pos[near[under], 2] + np.sqrt(s[under] ** 2 - dh2[under])
+                top[j] = max(top[j], float(rest.max()))
+    ceiling = floor + MAX_LAYERS * spacing
+    step = 2.0 * radius * (1.0 + GAP)
+    out = np.empty((count, 3))
+    k = 0
+    while k < count:
+        j = int(np.argmin(top))
+        if top[j] > ceiling[j]:
             break
-    return np.concatenate(taken) if taken else np.zeros((0, 3))
+        out[k] = (gx[j], gy[j], top[j])
+        top[j] += step
+        k += 1
+    return out[:k]

@@ -7,14 +7,17 @@ The exchange, at every step of the continuum while the zone is awake:
    *pending* bulk volume and momentum. (The continuum's step is CFL-limited, so that
    material lies in the zone's first ring of cells: the insertion buffer is one cell.)
 2. **Birth.** While a cell's pending volume holds the bulk volume ``V_s / φ`` of its next
-   grain, a grain is born in a free slot of the cell's column (:mod:`._insertion`) with
+   grain, a grain is born dropped onto the pile in a column of the cell
+   (:mod:`._insertion`: touching the surface, overlapping nothing) with
    the pending material's velocity, made tangent to the bed: map components ``(u, v)``
    and vertical ``u ∂z/∂x + v ∂z/∂y``. Its mass is ``ρ_bulk V_s / φ``, so that the
    momentum handed over, bulk volume × velocity, is the grain's map momentum divided by
-   ``ρ_bulk``. What is left stays pending (no mass is rounded away). A column without a
-   free slot defers the birth: the inlet *backs up* — the pending volume grows (reported
-   as ``pending`` and its peak as ``peak_pending``) while the continuum upstream keeps
-   flowing in, not feeling the jam.
+   ``ρ_bulk``. What is left stays pending (no mass is rounded away). A cell whose
+   columns are full defers the birth: the inlet *backs up* — the pending volume grows
+   (reported as ``pending`` and its peak as ``peak_pending``). The continuum feels the
+   pile: its bed in the zone is raised by the grains' (and the pending material's)
+   thickness (:meth:`DepthAveragedFlow.set_bed_offset`), so what arrives climbs onto
+   the pile and, when the pile reaches the zone's edge, backs up in front of it.
 3. **DEM.** The zone's :class:`runout.dem.Simulation` runs to the continuum's time at its
    own step.
 4. **Release.** Grains whose centre's nearest node is outside the zone are removed; their
@@ -41,7 +44,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from runout.constants import GRAVITY
-from runout.coupling._insertion import GAP, free_slots
+from runout.coupling._insertion import GAP, drop_slots
 from runout.coupling.zone import (
     Zone,
     ZoneCells,
@@ -111,7 +114,13 @@ class ZoneRun:
         self.peak_speed = np.zeros(k)
         self.peak_pressure = np.zeros(k)
         self.arrival = np.full(k, np.nan)
-        self.history: list[tuple[float, int, float, float]] = []
+        # the terrain's geometry at the zone's cells (the solver's bed there is raised
+        # by the grains' pile: raise_bed)
+        geo = flow._geometry
+        self.base_cth = geo.cth[self.rows, self.cols].copy()
+        self.base_gx = geo.gx[self.rows, self.cols].copy()
+        self.base_gy = geo.gy[self.rows, self.cols].copy()
+        self._offset = None
 
     # -- grains --------------------------------------------------------------------------
     def _draw(self, n: int) -> NDArray:
@@ -204,6 +213,12 @@ class ZoneRun:
             self.pend_v[:] = 0.0
             self.pend_p[:] = 0.0
 
+    def births_due(self) -> bool:
+        """Whether some cell's pending volume holds its next grain (a birth waits)."""
+        if self.sim is None:
+            return False
+        return bool(np.any(self.pend_v >= self.bulk_volume_of(self.next_d)))
+
     def birth(self) -> int:
         """Turn pending volume into grains where a cell holds a grain's bulk volume."""
         if self.sim is None:
@@ -213,11 +228,10 @@ class ZoneRun:
         if cells.size == 0:
             self.ledger.peak_pending = max(self.ledger.peak_pending, float(self.pend_v.sum()))
             return 0
-        flow, grid, sim = self.flow, self.flow.grid, self.sim
-        geo = flow._geometry
+        grid, sim = self.flow.grid, self.sim
         pos = sim.positions
-        tree = cKDTree(pos) if pos.shape[0] else None
-        rmax = 0.5 * float(self.sizes.max())
+        grains = (cKDTree(pos[:, :2]), pos, sim.radii) if pos.shape[0] else None
+        rmax = 0.5 * float(self.sizes.max()) if grains is None else float(grains[2].max())
         new_x, new_v, new_d = [], [], []
         x_of, y_of = np.asarray(grid.x_of_node), np.asarray(grid.y_of_node)
         for c in cells.tolist():
@@ -233,14 +247,15 @@ class ZoneRun:
                 total += self.bulk_volume_of(d_next)
             r = 0.5 * float(max(diam))
             clearance = r * math.sqrt(1.0 + self.window_slope**2) + GAP * 2.0 * r
-            slots = free_slots(
+            slots = drop_slots(
                 len(diam),
                 (float(x_of[node]), float(y_of[node])),
                 (float(grid.dx), float(grid.dy)),
                 self.spacing,
+                r,
                 clearance,
                 self.bed,
-                tree,
+                grains,
                 (r + rmax) * (1.0 + GAP),
                 self.rng,
             )
@@ -250,8 +265,7 @@ class ZoneRun:
             diam_k = np.asarray(diam[:k])
             vb = self.bulk_volume_of(diam_k)
             u = self.pend_p[c] / self.pend_v[c]
-            j, i = self.rows[c], self.cols[c]
-            w = geo.gx[j, i] * u[0] + geo.gy[j, i] * u[1]
+            w = self.base_gx[c] * u[0] + self.base_gy[c] * u[1]
             v3 = np.tile([u[0], u[1], w], (k, 1))
             self.pend_v[c] -= vb.sum()
             self.pend_p[c] -= vb.sum() * u
@@ -361,6 +375,15 @@ class ZoneRun:
         self.peak_force = np.maximum(getattr(self, "peak_force", np.zeros(n)), peak)
         return mean, peak
 
+    def raise_bed(self) -> None:
+        """Let the continuum flow against the zone's pile: its bed in the zone is the
+        terrain plus the grains' (and the pending material's) thickness, vertical."""
+        offset = self.thickness / self.base_cth
+        if self._offset is not None and np.array_equal(offset, self._offset):
+            return
+        self.flow.set_bed_offset(self.cells.nodes, offset)
+        self._offset = offset
+
     # -- measures ------------------------------------------------------------------------
     def particle_volume(self) -> float:
         """Bulk volume (m³) of the zone's grains."""
@@ -388,9 +411,7 @@ class ZoneRun:
         # the pending material is where it was captured, at the continuum's velocity
         vol = self.pend_v.copy()
         px, py = self.pend_p[:, 0].copy(), self.pend_p[:, 1].copy()
-        geo = self.flow._geometry
-        gx, gy = geo.gx[self.rows, self.cols], geo.gy[self.rows, self.cols]
-        pz = gx * px + gy * py
+        pz = self.base_gx * px + self.base_gy * py
         if self.sim is not None and self.sim.positions.shape[0]:
             pos, vel = self.sim.positions, self.sim.velocities
             nc = grid.shape[1]
@@ -404,7 +425,7 @@ class ZoneRun:
             px += np.bincount(at, weights=vb * vel[:, 0], minlength=k)
             py += np.bincount(at, weights=vb * vel[:, 1], minlength=k)
             pz += np.bincount(at, weights=vb * vel[:, 2], minlength=k)
-        self.thickness[:] = vol / (grid.dx * grid.dy) * geo.cth[self.rows, self.cols]
+        self.thickness[:] = vol / (grid.dx * grid.dy) * self.base_cth
         wet = vol > 0.0
         safe = np.where(wet, vol, 1.0)
         self.velocity[:, 0] = np.where(wet, px / safe, 0.0)

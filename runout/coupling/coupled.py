@@ -316,9 +316,7 @@ class CoupledFlow:
             cap = target
             if vmax > 0.0:
                 cap = min(target, flow.time + 0.5 * min(flow.grid.dx, flow.grid.dy) / vmax)
-            quiet = all(z.max_speed() <= flow.rest_speed for z in awake) and not any(
-                z.pending_volume() > 0.0 and z.sim is not None for z in awake
-            )
+            quiet = all(z.max_speed() <= flow.rest_speed and not z.births_due() for z in awake)
             clock = time.perf_counter()
             status = flow._run_steps(1, cap, stop_at_rest and quiet)
             if status in (drv.NON_FINITE, drv.ENERGY_GROWTH):
@@ -334,6 +332,7 @@ class CoupledFlow:
                 self.timings["dem"] += clock - tock
                 z.release()
                 z.coarse_grain(flow.time, flow.arrival_threshold)
+                z.raise_bed()
                 self.timings["exchange"] += time.perf_counter() - clock + tock - tick
                 tick = time.perf_counter()
             self._wake_reached()

@@ -53,13 +53,15 @@ def default_grain_material(
     ``k_n = 2000 ρ g d²``; restitution 0.3 (ζ ≈ 0.36), contact friction ``friction``
     (a zone in a run takes the continuum rheology's Coulomb coefficient, see
     :func:`basal_friction`, so that the grains are not stopped by a friction the
-    continuum does not have), no rolling resistance. A sheared assembly of grains resists
-    more than its contact friction (the interlocking of the grains): calibrate the
-    continuum to the grains, or pass a ``material``, where the two must agree closely.
+    continuum does not have) and the same rolling friction (a sphere without rolling
+    resistance rolls down any slope: a layer of them flows where the continuum's
+    Coulomb material stands still). A sheared assembly of grains resists more than its
+    contact friction (the interlocking of the grains): calibrate the continuum to the
+    grains, or pass a ``material``, where the two must agree closely.
     """
     kn = 2000.0 * bulk_density * GRAVITY * diameter**2
     return LinearSpringDashpot.from_restitution(
-        kn, 0.3, friction=friction, tangential_damping_ratio=0.3
+        kn, 0.3, friction=friction, rolling_friction=friction, tangential_damping_ratio=0.3
     )
 
 

@@ -23,6 +23,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from runout.constants import GRAVITY
 from runout.depthavg import _bounds as B
+from runout.depthavg._geometry import (
+    bed_curvature,
+    bend_flags,
+    cell_geometry,
+    copy_ghost_geometry,
+    face_beds,
+)
 from runout.depthavg._layout import PAD, build_geometry, build_layout
 from runout.depthavg._measures import cell_measures
 from runout.depthavg._reconstruct import CORE
@@ -307,6 +314,65 @@ class ExchangeMixin:
                 a[r, c] = 0.0
         return volume, momentum
 
+    def set_bed_offset(self, nodes: Sequence[int] | NDArray, offset: ArrayLike) -> None:
+        """Raise the solver's bed at empty core nodes above ``topographic__elevation``.
+
+        Parameters
+        ----------
+        nodes : sequence of int
+            Distinct core node ids, holding no material.
+        offset : float or array of float
+            Height (m, vertical, >= 0) of the bed above the terrain at each node: the
+            solver's bed there is the terrain plus the offset until it is set again
+            (0 restores the terrain). The grid field is not changed.
+
+        Notes
+        -----
+        For a driver that puts something the continuum must flow against where it
+        holds no material (the DEM zones: their grains' pile). Costs the rows the nodes
+        span (the bed's gradients and curvature two rows around them are recomputed).
+        """
+        ids, rows, cols = self._exchange_cells(nodes, "set_bed_offset")
+        off = np.broadcast_to(np.asarray(offset, dtype=float), ids.shape)
+        if not np.all(np.isfinite(off)) or np.any(off < 0.0):
+            raise ValueError("set_bed_offset: offset must be finite and >= 0 m at every node")
+        V = self._state[0]
+        if np.any(V[rows, cols] > 0.0):
+            bad = ids[V[rows, cols] > 0.0]
+            raise ValueError(
+                f"set_bed_offset: nodes {bad[:5].tolist()} hold material; remove it first"
+            )
+        geo = self._geometry
+        if getattr(self, "_bed_base", None) is None:
+            self._bed_base = geo.z.copy()
+            self._cell_base = tuple(
+                a.copy() for a in (geo.c2, geo.cth, geo.gx, geo.gy, geo.hxx, geo.hxy, geo.hyy,
+                                   geo.bent)
+            )  # fmt: skip
+            self._offset_cells = np.zeros(geo.z.shape, dtype=bool)
+        self._offset_cells[rows, cols] = True
+        z = geo.z
+        z[rows, cols] = self._bed_base[rows, cols] + off
+        lay = self._layout
+        st, ghosts = lay.status, lay.ghosts
+        dx, dy = float(self._grid.dx), float(self._grid.dy)
+        j0 = max(0, int(rows.min()) - 2)
+        j1 = min(z.shape[0], int(rows.max()) + 3)
+        copy_ghost_geometry((z,), ghosts, j0, j1)
+        face_beds(z, st, geo.zfx, geo.zfy, j0, j1)
+        cell_geometry(z, st, dx, dy, geo.c2, geo.cth, geo.gx, geo.gy, j0, j1)
+        copy_ghost_geometry((geo.c2, geo.cth, geo.gx, geo.gy), ghosts, j0, j1)
+        bed_curvature(geo.gx, geo.gy, st, dx, dy, geo.hxx, geo.hxy, geo.hyy, j0, j1)
+        copy_ghost_geometry((geo.hxx, geo.hxy, geo.hyy), ghosts, j0, j1)
+        bend_flags(geo.gx, geo.gy, geo.bent, j0, j1)
+        # cells without an offset keep the terrain's own slope, curvature and cos θ (their
+        # thickness and bed area stay the terrain's): only the faces of the raised cells
+        # change for them
+        keep = ~self._offset_cells[j0:j1]
+        arrays = (geo.c2, geo.cth, geo.gx, geo.gy, geo.hxx, geo.hxy, geo.hyy, geo.bent)
+        for a, base in zip(arrays, self._cell_base, strict=True):
+            a[j0:j1][keep] = base[j0:j1][keep]
+
     def update_topography(self) -> None:
         """Re-read ``topographic__elevation`` from the grid (the bed changed).
 
@@ -320,6 +386,7 @@ class ExchangeMixin:
         self._check_elevation(grid.status_at_node, "update_topography: ")
         z = np.asarray(grid.at_node["topographic__elevation"])
         self._geometry = build_geometry(self._layout, z, grid.dx, grid.dy)
+        self._bed_base = None  # offsets (set_bed_offset) are forgotten
         self._after_geometry_change()
 
     def update_boundaries(self) -> None:
@@ -348,6 +415,7 @@ class ExchangeMixin:
             a[~was_core] = 0.0
         self._layout = build_layout(grid)
         self._geometry = build_geometry(self._layout, z, grid.dx, grid.dy)
+        self._bed_base = None
         self._inflow_table = None
         self._after_geometry_change()
 

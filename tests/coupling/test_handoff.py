@@ -75,7 +75,7 @@ def sloshing():
     def record(model):
         zone = model.zones[0]
         # the coarse-grained fields on the grid (written for the callback): their volume
-        cth = model.flow._geometry.cth[zone.rows, zone.cols]
+        cth = zone.base_cth
         h = model.grid.at_node["flow__thickness"][zone.cells.nodes]
         shown = float((h / cth).sum()) * model.grid.dx * model.grid.dy
         held = zone.particle_volume() + zone.pending_volume()

@@ -276,3 +276,35 @@ def test_flux_through_counts_from_the_first_call_and_resets():
     assert np.all(volume_again == 0.0)  # reset by the previous call
     with pytest.raises(ValueError, match="link ids"):
         flow.flux_through([grid.number_of_links])
+
+
+def test_bed_offset_holds_the_flow_back_and_zero_restores_the_terrain():
+    """A raised bed (a DEM zone's pile) is a step the flow must climb; offset 0 gives the
+    solver's geometry back bit for bit; cells without an offset keep their thickness."""
+    grid = _plane()
+    grid.at_node["flow__thickness"][_box(grid, 4, 14, 5, 15)] = 1.0
+    flow = DepthAveragedFlow(grid, _voellmy())
+    geo = flow._geometry
+    before = {k: getattr(geo, k).copy() for k in ("z", "c2", "cth", "gx", "gy", "zfx", "zfy")}
+    wall = _box(grid, 24, 28, 0, 20)
+    flow.set_bed_offset(wall, 20.0)
+    h_before = grid.at_node["flow__thickness"].copy()
+    flow._write_fields()
+    assert np.array_equal(grid.at_node["flow__thickness"], h_before)  # thickness unchanged
+    flow.run_one_step(6.0)
+    x = grid.x_of_node
+    assert flow.total_volume() == pytest.approx(flow.mass_balance()["released"], rel=1e-12)
+    assert grid.at_node["flow__thickness"][x > 28].max() == 0.0  # nothing got past the step
+    # a plain run gets past
+    free = _plane()
+    free.at_node["flow__thickness"][_box(free, 4, 14, 5, 15)] = 1.0
+    DepthAveragedFlow(free, _voellmy()).run_one_step(6.0)
+    assert free.at_node["flow__thickness"][free.x_of_node > 28].max() > 0.01
+    with pytest.raises(ValueError, match="hold material"):
+        flow.set_bed_offset(_box(grid, 4, 14, 5, 15), 1.0)
+    with pytest.raises(ValueError, match=">= 0 m"):
+        flow.set_bed_offset(wall, -1.0)
+    flow.remove_material(wall)  # what climbed onto the step (a zone would capture it)
+    flow.set_bed_offset(wall, 0.0)
+    for k, a in before.items():
+        assert np.array_equal(getattr(flow._geometry, k), a), k
