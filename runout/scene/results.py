@@ -70,6 +70,15 @@ def _attr(value: Any):
     return json.dumps(value, default=str)
 
 
+ZONE_SUMMARIES = {
+    "particles": ("1", "number of grains in the zone"),
+    "solid_volume": ("m3", "solid volume of the zone's grains"),
+    "kinetic_energy": ("J", "kinetic energy of the zone's grains (translation and rotation)"),
+    "pending_volume": ("m3", "bulk volume captured by the zone and not yet born as grains"),
+}
+"""The per-zone summaries a coupled run's result holds over time (``zone__*``)."""
+
+
 class ResultWriter:
     """Stream a run into a CF netCDF file with netCDF4.
 
@@ -207,9 +216,57 @@ class ResultWriter:
             value = flow.moving_volume() if key is None else balance.get(key, np.nan)
             self.nc[name][i] = float(value)
         self.write_peaks()
+        names = getattr(flow, "structure_names", None)
+        if names:
+            self._write_structures(i, names, *flow.structure_forces())
+        zones = getattr(flow, "zone_names", None)
+        if zones:
+            self._write_zones(i, zones, flow.zone_summaries())
         self.count += 1
         self.last_time = float(flow.time)
         self.nc.sync()
+
+    def _write_zones(self, i: int, names, summary: Mapping[str, NDArray]) -> None:
+        """The DEM zones' grains of a coupled run at snapshot ``i``."""
+        nc = self.nc
+        if "zone" not in nc.dimensions:
+            nc.createDimension("zone", len(names))
+            v = nc.createVariable("zone", str, ("zone",))
+            for k, name in enumerate(names):
+                v[k] = name
+            v.setncattr("long_name", "DEM zone")
+            for key, (units, long_name) in ZONE_SUMMARIES.items():
+                z = nc.createVariable(f"zone__{key}", "f8", ("time", "zone"), fill_value=np.nan)
+                z.setncatts({"units": units, "long_name": long_name})
+        for key in ZONE_SUMMARIES:
+            nc[f"zone__{key}"][i, :] = summary[key]
+
+    def _write_structures(self, i: int, names, mean: NDArray, peak: NDArray) -> None:
+        """The forces on the structures of a coupled run at snapshot ``i``."""
+        nc = self.nc
+        if "structure__force" not in nc.variables:
+            nc.createDimension("structure", len(names))
+            nc.createDimension("axis", 3)
+            v = nc.createVariable("structure", str, ("structure",))
+            for k, name in enumerate(names):
+                v[k] = name
+            v.setncattr("long_name", "structure (zone/structure)")
+            a = nc.createVariable("axis", str, ("axis",))
+            for k, name in enumerate(("x", "y", "z")):
+                a[k] = name
+            f = nc.createVariable("structure__force", "f8", ("time", "structure", "axis"),
+                                  fill_value=np.nan)  # fmt: skip
+            f.setncatts({"units": "N", "long_name": "mean force of the grains on the structure "
+                         "over the interval ending at this time (from the impulse)"})  # fmt: skip
+            p = nc.createVariable("structure__force_peak", "f8", ("time", "structure"),
+                                  fill_value=np.nan)  # fmt: skip
+            p.setncatts({"units": "N", "long_name": "largest force magnitude on the structure "
+                         "within the interval ending at this time"})  # fmt: skip
+            self._force_peak = np.zeros(len(names))
+        nc["structure__force"][i, :, :] = mean
+        nc["structure__force_peak"][i, :] = peak
+        self._force_peak = np.maximum(self._force_peak, peak)
+        nc.setncattr("structure_force_peak_N", self._force_peak.tolist())
 
     def write_peaks(self, deposit: bool = False) -> None:
         """Write the peak fields present on the grid (and the deposit if asked)."""
