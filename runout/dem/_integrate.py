@@ -25,6 +25,21 @@ from runout.dem._layout import (
     NRU,
     OK,
     OVERLAP,
+    PE_AC,
+    PE_AF,
+    PE_AL,
+    PE_AM,
+    PE_AX,
+    PE_BC,
+    PE_BF,
+    PE_BL,
+    PE_BM,
+    PE_BX,
+    PE_EWN,
+    PE_EWT,
+    PE_KR,
+    PE_KT,
+    PE_PG,
     R_AC,
     R_AF,
     R_AL,
@@ -47,7 +62,7 @@ from runout.dem._layout import (
     R_PG,
     R_PGNEXT,
 )
-from runout.dem._reductions import _store_shares
+from runout.dem._reductions import _energy_shares
 from runout.dem.contacts import contact_law, rolling_law, rotate_spring
 from runout.dem.walls import wall_contacts
 
@@ -430,13 +445,15 @@ def _update_rows(
             bx += hdt * (fext[i, 0] * vx0 + fext[i, 1] * vy0 + fext[i, 2] * vz0)
             ax_ += hdt * (fext[i, 0] * vx1 + fext[i, 1] * vy1 + fext[i, 2] * vz1)
         if store:
-            _store_shares(
-                pe[i],
+            # gravitational energy before the drift, periodic images included
+            pgi = -mg * (gx * ux_ + gy * uy_ + gz * uz_)
+            for a in range(3):
+                if ipar[a] != 0:
+                    pgi -= mg * fpar[1 + a] * image[i, a] * fpar[10 + a]
+            sh = _energy_shares(
                 mi,
                 ii,
-                mg,
-                x[i],
-                image[i],
+                pgi,
                 vx0,
                 vy0,
                 vz0,
@@ -464,12 +481,29 @@ def _update_rows(
                 ltx,
                 lty,
                 ltz,
-                fext[i],
+                fext[i, 0],
+                fext[i, 1],
+                fext[i, 2],
                 ewn,
                 ewt,
-                fpar,
-                ipar,
+                dt,
+                am,
             )
+            pe[i, PE_KT] = sh[0]
+            pe[i, PE_KR] = sh[1]
+            pe[i, PE_PG] = sh[2]
+            pe[i, PE_EWN] = sh[3]
+            pe[i, PE_EWT] = sh[4]
+            pe[i, PE_BC] = sh[5]
+            pe[i, PE_BM] = sh[6]
+            pe[i, PE_BL] = sh[7]
+            pe[i, PE_BF] = sh[8]
+            pe[i, PE_BX] = sh[9]
+            pe[i, PE_AC] = sh[10]
+            pe[i, PE_AM] = sh[11]
+            pe[i, PE_AL] = sh[12]
+            pe[i, PE_AF] = sh[13]
+            pe[i, PE_AX] = sh[14]
         x[i, 0] += vx1 * dt
         x[i, 1] += vy1 * dt
         x[i, 2] += vz1 * dt

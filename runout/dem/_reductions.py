@@ -4,7 +4,7 @@ The serial bookkeeping of :func:`runout.dem.engine.advance` after the kernels of
 :func:`chunk_sums` adds the chunks' sums in chunk order (and the wall forces, impulses and
 force peaks), :func:`book_step` books the works, energies and dissipation of the step in
 ``ebuf``, :func:`blow_up` and :func:`energy_growth` name the particle of a blow-up. Also
-the per-particle shares of the energy sums (:func:`_store_shares`, for the open-system
+the per-particle shares of the energy sums (:func:`_energy_shares`, for the open-system
 ledger), the inverse masses and the gravitational energy of the periodic images.
 """
 
@@ -42,21 +42,6 @@ from runout.dem._layout import (
     NONFINITE,
     NRU,
     OVERLAP,
-    PE_AC,
-    PE_AF,
-    PE_AL,
-    PE_AM,
-    PE_AX,
-    PE_BC,
-    PE_BF,
-    PE_BL,
-    PE_BM,
-    PE_BX,
-    PE_EWN,
-    PE_EWT,
-    PE_KR,
-    PE_KT,
-    PE_PG,
     R_AC,
     R_AF,
     R_AL,
@@ -80,13 +65,10 @@ from runout.dem._layout import (
 
 
 @njit(cache=True, error_model="numpy")
-def _store_shares(
-    row,
+def _energy_shares(
     mi,
     ii,
-    mg,
-    xi,
-    imi,
+    pg,
     vx0,
     vy0,
     vz0,
@@ -114,47 +96,48 @@ def _store_shares(
     ltx,
     lty,
     ltz,
-    fe,
+    fex,
+    fey,
+    fez,
     ewn,
     ewt,
-    fpar,
-    ipar,
+    dt,
+    am,
 ):
     """One particle's shares of the energy sums of :func:`_update_rows` (the same terms).
 
-    ``row``: its ``pe`` row; ``xi``, ``imi``: its position (before the drift) and periodic
-    image; the velocities before (0) and after (1) the kick; the contact, drag and local
-    damping forces and torques; ``fe`` its external force.
+    ``pg``: its gravitational energy (periodic image included); the velocities before (0)
+    and after (1) the kick; the contact, drag and local damping forces and torques;
+    ``fe*`` its external force; ``ewn``, ``ewt`` the elastic energy of its wall contacts;
+    ``dt``, ``am`` the time step and the mass damping. Returns the ``NPE`` shares in the
+    order of the ``PE_*`` columns (``PE_KT``, ``PE_KR``, ``PE_PG``, ``PE_EWN``, ``PE_EWT``,
+    ``PE_BC`` … ``PE_BX``, ``PE_AC`` … ``PE_AX``). Scalars only: an array argument costs an atomic
+    reference count increment and decrement per call, more than the arithmetic.
     """
-    dt = fpar[0]
     hdt = 0.5 * dt
-    am = fpar[4]
-    gx, gy, gz = fpar[1], fpar[2], fpar[3]
-    row[PE_KT] = 0.5 * mi * (vx0 * vx1 + vy0 * vy1 + vz0 * vz1)
-    row[PE_KR] = 0.5 * ii * (wx0 * wx1 + wy0 * wy1 + wz0 * wz1)
-    pg = -mg * (gx * xi[0] + gy * xi[1] + gz * xi[2])
-    for a in range(3):
-        if ipar[a] != 0:
-            pg -= mg * fpar[1 + a] * imi[a] * fpar[10 + a]
-    row[PE_PG] = pg
-    row[PE_EWN] = ewn
-    row[PE_EWT] = ewt
-    row[PE_BC] = hdt * (cfx * vx0 + cfy * vy0 + cfz * vz0 + ctx * wx0 + cty * wy0 + ctz * wz0)
-    row[PE_AC] = hdt * (cfx * vx1 + cfy * vy1 + cfz * vz1 + ctx * wx1 + cty * wy1 + ctz * wz1)
     fmx = -am * mi * 0.5 * (vx0 + vx1)
     fmy = -am * mi * 0.5 * (vy0 + vy1)
     fmz = -am * mi * 0.5 * (vz0 + vz1)
     tmx = -am * ii * 0.5 * (wx0 + wx1)
     tmy = -am * ii * 0.5 * (wy0 + wy1)
     tmz = -am * ii * 0.5 * (wz0 + wz1)
-    row[PE_BM] = hdt * (fmx * vx0 + fmy * vy0 + fmz * vz0 + tmx * wx0 + tmy * wy0 + tmz * wz0)
-    row[PE_AM] = hdt * (fmx * vx1 + fmy * vy1 + fmz * vz1 + tmx * wx1 + tmy * wy1 + tmz * wz1)
-    row[PE_BL] = hdt * (lfx * vx0 + lfy * vy0 + lfz * vz0 + ltx * wx0 + lty * wy0 + ltz * wz0)
-    row[PE_AL] = hdt * (lfx * vx1 + lfy * vy1 + lfz * vz1 + ltx * wx1 + lty * wy1 + ltz * wz1)
-    row[PE_BF] = hdt * (dfx * vx0 + dfy * vy0 + dfz * vz0)
-    row[PE_AF] = hdt * (dfx * vx1 + dfy * vy1 + dfz * vz1)
-    row[PE_BX] = hdt * (fe[0] * vx0 + fe[1] * vy0 + fe[2] * vz0)
-    row[PE_AX] = hdt * (fe[0] * vx1 + fe[1] * vy1 + fe[2] * vz1)
+    return (
+        0.5 * mi * (vx0 * vx1 + vy0 * vy1 + vz0 * vz1),  # PE_KT
+        0.5 * ii * (wx0 * wx1 + wy0 * wy1 + wz0 * wz1),  # PE_KR
+        pg,  # PE_PG
+        ewn,  # PE_EWN
+        ewt,  # PE_EWT
+        hdt * (cfx * vx0 + cfy * vy0 + cfz * vz0 + ctx * wx0 + cty * wy0 + ctz * wz0),  # PE_BC
+        hdt * (fmx * vx0 + fmy * vy0 + fmz * vz0 + tmx * wx0 + tmy * wy0 + tmz * wz0),  # PE_BM
+        hdt * (lfx * vx0 + lfy * vy0 + lfz * vz0 + ltx * wx0 + lty * wy0 + ltz * wz0),  # PE_BL
+        hdt * (dfx * vx0 + dfy * vy0 + dfz * vz0),  # PE_BF
+        hdt * (fex * vx0 + fey * vy0 + fez * vz0),  # PE_BX
+        hdt * (cfx * vx1 + cfy * vy1 + cfz * vz1 + ctx * wx1 + cty * wy1 + ctz * wz1),  # PE_AC
+        hdt * (fmx * vx1 + fmy * vy1 + fmz * vz1 + tmx * wx1 + tmy * wy1 + tmz * wz1),  # PE_AM
+        hdt * (lfx * vx1 + lfy * vy1 + lfz * vz1 + ltx * wx1 + lty * wy1 + ltz * wz1),  # PE_AL
+        hdt * (dfx * vx1 + dfy * vy1 + dfz * vz1),  # PE_AF
+        hdt * (fex * vx1 + fey * vy1 + fez * vz1),  # PE_AX
+    )
 
 
 @njit(cache=True, error_model="numpy")
