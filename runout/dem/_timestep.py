@@ -35,6 +35,19 @@ class TimeStep:
         """
         if self.n_particles == 0:
             raise ValueError("critical_time_step needs particles")
+        # it depends on the particles (ids are never reused: added ones raise _next_id,
+        # removed ones lower the count), the materials and walls (only ever appended) and
+        # the fluid (frozen): cached, as it is checked at every step() call
+        key = (self._next_id, self.n_particles, len(self._materials), len(self._walls), self.fluid)
+        cached = getattr(self, "_critical_cache", None)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        best = self._critical_time_step()
+        self._critical_cache = (key, best)
+        return best
+
+    def _critical_time_step(self) -> float:
+        """:meth:`critical_time_step`, computed."""
         mob = ~self._p.fixed
         if not mob.any():
             return math.inf
