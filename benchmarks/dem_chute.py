@@ -13,7 +13,12 @@ A Hertz–Mindlin variant (E = 1e7, ν = 0.25, e = 0.9, μ = 0.5) runs against L
 Reported: particle-steps per second (all particles, frozen ones included, as LAMMPS's
 "atom-steps") on 1 and 2 threads, the first-call compile time (a fresh process with an
 empty Numba cache), the ratio to LAMMPS on 1 process and on 2 MPI ranks, and the cost per
-particle-step for N = 1e3 … 1e5.
+particle-step for N = 1e3 … 1e5. The peers' decks say ``processors * * 1``: the box is
+tall (1 000 above the flow), and LAMMPS's default 2-rank grid split it along z, leaving one
+rank with every particle (2 ranks then ran no faster than 1). Each peer run records its
+processor grid and the "CPU use" LAMMPS reports: well below 100 % means that its ranks did
+not each have a core (a machine shared with other work), and then the 2-thread ratio to
+the peer on 1 process (``ratio_to_1_rank``) is the fair one.
 
 Protocol: every timed run starts from the same initial state, as LAMMPS does (a new
 simulation, 10 untimed steps — compilation from the cache and the first neighbour list —
@@ -248,6 +253,7 @@ atom_style      sphere
 boundary        p p f
 newton          off
 comm_modify     vel yes
+processors      * * 1
 read_data       data.chute
 pair_style      gran/hooke/history {KN} NULL {GAMMA_N} NULL {MU} 0
 pair_coeff      * *
@@ -275,6 +281,7 @@ atom_modify     map array
 boundary        p p f
 newton          off
 communicate     single vel yes
+processors      * * 1
 units           si
 read_data       data.chute
 neighbor        {SKIN} bin
@@ -297,6 +304,8 @@ run             {steps}
 
 
 LOOP = re.compile(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
+GRID = re.compile(r"(\d+ by \d+ by \d+) MPI processor grid")
+CPU_USE = re.compile(r"([0-9.]+)% CPU use with (\d+) MPI tasks")
 
 
 def run_external(exe: str, deck: str, workdir: Path, ranks: int, tag: str):
@@ -306,7 +315,16 @@ def run_external(exe: str, deck: str, workdir: Path, ranks: int, tag: str):
         mpirun = shutil.which("mpirun")
         if mpirun is None:
             return None
-        cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-np", str(ranks), *cmd]
+        cmd = [
+            mpirun,
+            "--allow-run-as-root",
+            "--oversubscribe",
+            "--bind-to",
+            "core",
+            "-np",
+            str(ranks),
+            *cmd,
+        ]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     out = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, env=env, timeout=3600)
     loops = LOOP.findall(out.stdout)
@@ -314,11 +332,18 @@ def run_external(exe: str, deck: str, workdir: Path, ranks: int, tag: str):
         return {"error": (out.stdout[-2000:] + out.stderr[-2000:])}
     sec, procs, steps, atoms = loops[-1]
     sec, steps, atoms = float(sec), int(steps), int(atoms)
+    grid = GRID.findall(out.stdout)
+    cpu = CPU_USE.findall(out.stdout)
     return {
         "seconds": sec,
         "steps": steps,
         "particle_steps_per_s": atoms * steps / sec,
         "ranks": int(procs),
+        # the domain decomposition, and the CPU time per wall time of the timed run (%):
+        # well below 100 means the ranks did not each have a core (a shared machine)
+        "processor_grid": grid[-1] if grid else None,
+        "cpu_use_percent": float(cpu[-1][0]) if cpu else None,
+        "load_average": os.getloadavg()[0],
     }
 
 
@@ -458,6 +483,7 @@ def main(argv=None):
         ("linear", lmp, lammps_deck(args.steps)),
         ("hertz", lig, liggghts_deck(args.steps)),
     ):
+        ext_1 = None
         for threads in (1, 2):
             runs_o, runs_b, runs_e = [], [], []
             for _ in range(args.repeats):  # interleaved
@@ -476,6 +502,14 @@ def main(argv=None):
                 "ratio": ratio,
                 "external_code": Path(exe).name if exe else None,
             }
+            if threads == 1:
+                ext_1 = ext
+            elif ext_1 and "error" not in ext_1:
+                # ours on 2 threads against the peer on 1 process: the fair ratio when the
+                # peer's 2 ranks did not have a core each (cpu_use_percent well below 100)
+                entry["ratio_to_1_rank"] = (
+                    ours["particle_steps_per_s"] / ext_1["particle_steps_per_s"]
+                )
             if args.baseline:
                 entry["baseline"] = base
                 if base and "error" not in base and ext and "error" not in ext:
