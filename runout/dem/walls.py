@@ -384,7 +384,9 @@ def _spline_eval(data, nint, s):
     return f, f1, f2
 
 
-@njit(cache=True, error_model="numpy")
+# inlined into the particle kernel (Numba IR): called for every particle and wall at every
+# step, a call of its own with four array views cost ~80 ns of reference counting
+@njit(cache=True, error_model="numpy", inline="always")
 def wall_contacts(wt, ip, fp, data, px, py, pz, r, out):
     """Contacts of the sphere (centre p, radius r) with one wall.
 
