@@ -23,6 +23,7 @@ from runout.depthavg._accumulators import (
     ACC_KINETIC,
     ACC_LAMBDA,
     ACC_MAX_SPEED,
+    ACC_MECHANICAL,
     ACC_OUTFLOW,
     ACC_PEAK_KINETIC,
     ACC_PEAK_SPEED,
@@ -46,7 +47,7 @@ from runout.depthavg._mass import (
     outflow_factors,
     outflow_factors_serial,
 )
-from runout.depthavg._measures import measure_row, record_peak
+from runout.depthavg._measures import mechanical_energy, measure_row, record_peak
 from runout.depthavg._reconstruct import CORE
 from runout.depthavg._stage import (
     BUFFER_ROWS,
@@ -67,6 +68,7 @@ __all__ = [  # (the accumulator slots and update_active re-exported for the comp
     "ACC_KINETIC",
     "ACC_LAMBDA",
     "ACC_MAX_SPEED",
+    "ACC_MECHANICAL",
     "ACC_OUTFLOW",
     "ACC_PEAK_KINETIC",
     "ACC_PEAK_SPEED",
@@ -130,6 +132,7 @@ class Settings(NamedTuple):
     threads: float  # row chunks of the parallel kernels
     curvature: float  # 1: the centripetal part in the basal normal stress
     track: float  # 1: count what crosses each face
+    mech_budget: float  # mechanical energy the material can have (0: no check)
 
 
 S_DX = 0
@@ -153,6 +156,13 @@ S_STOP_FRACTION = 17
 S_THREADS = 18
 S_CURVATURE = 19
 S_TRACK = 20
+S_MECH_BUDGET = 21
+
+MECH_TOLERANCE = 1.01
+"""A run whose mechanical energy exceeds its bound by more than 1 % has blown up."""
+
+MECH_EVERY = 4
+"""Steps between the checks of the mechanical energy (its cost: one pass over the active cells)."""
 
 
 # -- whole-step helpers ----------------------------------------------------------------
@@ -399,6 +409,7 @@ def advance(
     threads = max(1, int(settings[S_THREADS]))
     curvature = settings[S_CURVATURE] != 0.0
     track = settings[S_TRACK] != 0.0
+    mech_budget = settings[S_MECH_BUDGET]
     # the acceleration term of the CFL rate (cell_measures); none with a fixed step, whose
     # Courant number is then the plain wave rate times dt
     kacc = 0.0 if fixed_dt > 0.0 else 4.0 * g * cfl / min(dx, dy)
@@ -457,6 +468,21 @@ def advance(
             acc[ACC_KINETIC] = ke
             status = ENERGY_GROWTH
             break
+        # the shallow-water energy, kinetic and potential, never grows in a stable run
+        # (a forced step past the Courant limit can grow it slowly, below the kinetic
+        # bound above); looked at every MECH_EVERY steps
+        if mech_budget > 0.0 and steps % MECH_EVERY == 0:
+            em = cell_area * mechanical_energy(
+                new[0], new[1], new[2], z, c2, gx, gy, st, lo, hi, r0, r1, zmin, g
+            )
+            if em > MECH_TOLERANCE * mech_budget + g * acc[ACC_ENERGY_IN]:
+                j = r0 + int(np.argmax(sp_r[r0:r1]))
+                where[0] = j
+                where[1] = arg_r[j]
+                acc[ACC_KINETIC] = ke
+                acc[ACC_MECHANICAL] = em
+                status = ENERGY_GROWTH
+                break
         # the step is accepted
         acc[ACC_COURANT] = max(acc[ACC_COURANT], dt * lam)
         copy_active(new, state, lo, hi, r0, r1, 0, par)

@@ -136,6 +136,18 @@ class ExchangeMixin:
         pe = GRAVITY * v * head
         return 2.0 * float((ke + pe).sum()) * self._grid.dx * self._grid.dy
 
+    def _cells_mechanical(self, rows, cols) -> float:
+        """The mechanical energy (see ``_mechanical``) of the material at cells."""
+        V, PX, PY = self._state
+        geo = self._geometry
+        v, px, py = V[rows, cols], PX[rows, cols], PY[rows, cols]
+        gx, gy = geo.gx[rows, cols], geo.gy[rows, cols]
+        safe = np.where(v > 0.0, v, 1.0)
+        ke = np.where(v > 0.0, 0.5 * (px**2 + py**2) / safe * (1.0 + gx**2 + gy**2), 0.0)
+        z = geo.z[rows, cols] - self._zmin
+        pe = GRAVITY * v * z + 0.5 * GRAVITY * geo.c2[rows, cols] * v * v
+        return float((ke + pe).sum()) * self._grid.dx * self._grid.dy
+
     # -- public hooks --------------------------------------------------------------------
     def add_material(
         self,
@@ -185,9 +197,12 @@ class ExchangeMixin:
         V, PX, PY = self._state
         dv, dpx, dpy = vol / area, mom[:, 0] / area, mom[:, 1] / area
         self._energy_budget += self._cell_energy(dv, dpx, dpy, rows, cols)
+        before = self._cells_mechanical(rows, cols)
         V[rows, cols] += dv
         PX[rows, cols] += dpx
         PY[rows, cols] += dpy
+        # what the cells' mechanical energy gained raises the bound of its check
+        self._mech_budget += max(self._cells_mechanical(rows, cols) - before, 0.0)
         film = V[rows, cols] * self._geometry.cth[rows, cols] < self.wet_threshold
         PX[rows[film], cols[film]] = 0.0
         PY[rows[film], cols[film]] = 0.0
@@ -423,5 +438,6 @@ class ExchangeMixin:
         """Energy bound, active set, CFL rate and fields after the bed or status changed."""
         energy = self._energy()  # (also the lowest core bed)
         self._energy_budget = max(self._energy_budget, energy)
+        self._mech_budget = max(self._mech_budget, self._mechanical())
         self._refresh_active()
         self._write_fields()

@@ -117,6 +117,7 @@ class FieldsMixin:
         else:
             self._balance["added"] += volume - old
         self._energy_budget = self._energy()
+        self._mech_budget = self._mechanical()
         self._refresh_active()
         self._written = grid.at_node["flow__thickness"].copy()
         self._written_velocity = (
@@ -198,6 +199,21 @@ class FieldsMixin:
         pe = np.where(wet, GRAVITY * V * (geo.z - self._zmin + geo.c2 * V), 0.0)
         cell = self._grid.dx * self._grid.dy
         return 2.0 * float((ke + pe).sum()) * cell + 1e-12
+
+    def _mechanical(self) -> float:
+        """The shallow-water energy (per unit density, m⁵/s²) of the state, kinetic plus
+        potential above the lowest core bed (the bound of the mechanical-energy check,
+        which inflow, entrainment and exchanged material raise as they come)."""
+        V, PX, PY = self._state
+        geo = self._geometry
+        core = self._layout.status == CORE
+        wet = core & (V > 0.0)
+        safe = np.where(wet, V, 1.0)
+        ke = np.where(wet, 0.5 * (PX**2 + PY**2) / safe * (1.0 + geo.gx**2 + geo.gy**2), 0.0)
+        pe = np.where(
+            wet, GRAVITY * V * (geo.z - self._zmin) + 0.5 * GRAVITY * geo.c2 * V * V, 0.0
+        )
+        return float((ke + pe).sum()) * self._grid.dx * self._grid.dy + 1e-12
 
     def _write_fields(self) -> None:
         """Write thickness, velocities, speed and peak fields to the grid.

@@ -172,3 +172,21 @@ def speed_along_bed(ux, uy, gx, gy):
     """Speed along the bed from the map-projected velocity and the bed gradient."""
     uz = gx * ux + gy * uy
     return math.sqrt(ux * ux + uy * uy + uz * uz)
+
+
+@njit(cache=True)
+def mechanical_energy(V, PX, PY, z, c2, gx, gy, st, lo, hi, r0, r1, zmin, g):
+    """Kinetic plus potential energy (per unit density and cell area, m³/s²) of the core
+    cells of rows ``r0 … r1 − 1``, columns ``lo[j] … hi[j] − 1``: ``½ |u|² V (1 + |∇z|²) +
+    g V (z − zmin) + ½ g cos²θ V²`` a cell (``V`` volume per map area; the last term the
+    pressure's energy). The shallow-water energy: it never grows in a stable run without
+    sources."""
+    total = 0.0
+    for j in range(r0, r1):
+        for i in range(lo[j], hi[j]):
+            v = V[j, i]
+            if st[j, i] != CORE or v <= 0.0:
+                continue
+            ke = 0.5 * (PX[j, i] ** 2 + PY[j, i] ** 2) / v * (1.0 + gx[j, i] ** 2 + gy[j, i] ** 2)
+            total += ke + g * v * (z[j, i] - zmin) + 0.5 * g * c2[j, i] * v * v
+    return total

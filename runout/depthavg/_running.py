@@ -161,6 +161,7 @@ class RunMixin:
                 threads=float(numba.get_num_threads()),
                 curvature=1.0 if self.curvature else 0.0,
                 track=1.0 if self._tracking else 0.0,
+                mech_budget=self._mech_budget,
             ),
             dtype=float,
         )
@@ -216,11 +217,17 @@ class RunMixin:
         grid = self._grid
         x, y = float(grid.x_of_node[node]), float(grid.y_of_node[node])
         step = self._steps + 1
-        what = (
-            "non-finite thickness or momentum"
-            if status == drv.NON_FINITE
-            else "kinetic energy above what the released material can supply"
-        )
+        mech = float(self._acc[drv.ACC_MECHANICAL])
+        if status == drv.NON_FINITE:
+            what = "non-finite thickness or momentum"
+        elif mech > 0.0:
+            what = (
+                f"total mechanical energy {mech / self._mech_budget:.6g} times what the "
+                "released material can have (kinetic plus potential; a stable run only "
+                "loses energy)"
+            )
+        else:
+            what = "kinetic energy above what the released material can supply"
         courant = self._acc[drv.ACC_COURANT]
         hint = (
             f"; the fixed time step {self.fixed_dt:g} s reached Courant number {courant:.3g}"

@@ -39,6 +39,10 @@ def test_depthavg_silently_wrong_class_is_empty_up_to_125_percent_of_the_limit(f
     assert not [r for r in flow_map if r["status"] == "silently-wrong" and r["courant"] <= 1.25]
 
 
+def test_depthavg_silently_wrong_class_is_empty_up_to_125_percent_of_the_limit(flow_map):
+    assert not [r for r in flow_map if r["status"] == "silently-wrong" and r["courant"] <= 1.25]
+
+
 @pytest.mark.xfail(
     strict=True,
     reason="measured: the first-order radial dam break at a forced Courant number 1.5 "
