@@ -95,16 +95,18 @@ def drop_slots(
     top = floor.copy()
     if grains is not None:
         tree, pos, rad = grains
-        for j, near in enumerate(tree.query_ball_point(np.column_stack((gx, gy)), reach)):
-            if not near:
-                continue
-            near = np.asarray(near)
-            dh2 = (pos[near, 0] - gx[j]) ** 2 + (pos[near, 1] - gy[j]) ** 2
-            s = (radius + rad[near]) * (1.0 + GAP)
+        near = tree.query_ball_point(np.column_stack((gx, gy)), reach, return_sorted=False)
+        counts = np.fromiter((len(a) for a in near), dtype=np.int64, count=len(near))
+        if counts.sum():
+            col = np.repeat(np.arange(gx.size), counts)
+            other = np.fromiter(
+                (i for a in near for i in a), dtype=np.int64, count=int(counts.sum())
+            )
+            dh2 = (pos[other, 0] - gx[col]) ** 2 + (pos[other, 1] - gy[col]) ** 2
+            s = (radius + rad[other]) * (1.0 + GAP)
             under = dh2 < s * s
-            if np.any(under):
-                rest = pos[near[under], 2] + np.sqrt(s[under] ** 2 - dh2[under])
-                top[j] = max(top[j], float(rest.max()))
+            rest = pos[other[under], 2] + np.sqrt(s[under] ** 2 - dh2[under])
+            np.maximum.at(top, col[under], rest)
     ceiling = floor + MAX_LAYERS * spacing
     step = 2.0 * radius * (1.0 + GAP)
     out = np.empty((count, 3))

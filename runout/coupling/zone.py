@@ -19,6 +19,7 @@ from runout.dem.materials import LinearSpringDashpot, Material
 from runout.dem.walls import Box, Cylinder, Plane, Wall
 
 __all__ = [
+    "EQUAL_SPHERES_PACKING",
     "RANDOM_CLOSE_PACKING",
     "Zone",
     "ZoneCells",
@@ -28,7 +29,18 @@ __all__ = [
 ]
 
 RANDOM_CLOSE_PACKING = 0.74
-"""The largest solid fraction accepted (the densest packing of equal spheres)."""
+"""The largest solid fraction accepted for a mixture of sizes (the densest packing of
+equal spheres; mixtures pack denser than one size can at random)."""
+
+EQUAL_SPHERES_PACKING = 0.64
+"""The largest solid fraction accepted for grains of one size: their random close
+packing. Above it the grains could not hold the bulk volume they carry: a pile of them
+would stand higher than the continuum's material it replaces."""
+
+
+def phi_ok(phi: float) -> bool:
+    """Whether a solid fraction is a finite number in (0, RANDOM_CLOSE_PACKING]."""
+    return math.isfinite(phi) and 0.0 < phi <= RANDOM_CLOSE_PACKING
 
 
 def basal_friction(rheology) -> float | None:
@@ -104,9 +116,10 @@ class Zone:
         Grain diameter (m), or a mixture: diameters with the fractions of the solid
         volume they make up (summing to one).
     solid_fraction : float
-        Solid fraction φ in (0, 0.74] that converts the continuum's bulk volume into the
-        grains' solid volume: a grain of solid volume ``V_s`` carries the bulk volume
-        ``V_s / φ``.
+        Solid fraction φ that converts the continuum's bulk volume into the grains' solid
+        volume: a grain of solid volume ``V_s`` carries the bulk volume ``V_s / φ``. In
+        (0, 0.64] for one grain size (the random close packing of equal spheres), (0,
+        0.74] for a mixture.
     grain_density : float
         Density of the grains' solid (kg/m³).
     material : runout.dem.LinearSpringDashpot or runout.dem.HertzMindlin, optional
@@ -151,6 +164,16 @@ class Zone:
             if not np.all(np.isfinite(poly)):
                 raise ValueError(f"{what}: polygon vertices must be finite")
         sizes, fractions = self.grain_sizes()
+        if (
+            sizes.size == 1
+            and phi_ok(self.solid_fraction)
+            and self.solid_fraction > EQUAL_SPHERES_PACKING
+        ):
+            raise ValueError(
+                f"{what}: solid_fraction {self.solid_fraction:g} is above what grains of one "
+                f"size pack at random ({EQUAL_SPHERES_PACKING}): give a mixture of sizes or a "
+                "lower solid fraction"
+            )
         if not (np.all(np.isfinite(sizes)) and np.all(sizes > 0.0)):
             raise ValueError(f"{what}: grain diameters must be positive, got {sizes.tolist()}")
         if not (np.all(fractions > 0.0) and abs(fractions.sum() - 1.0) < 1e-9):
@@ -159,7 +182,7 @@ class Zone:
                 f"{fractions.tolist()}"
             )
         phi = self.solid_fraction
-        if not (math.isfinite(phi) and 0.0 < phi <= RANDOM_CLOSE_PACKING):
+        if not phi_ok(phi):
             raise ValueError(
                 f"{what}: solid_fraction must be in (0, {RANDOM_CLOSE_PACKING}] (the densest "
                 f"packing of spheres), got {phi!r}"

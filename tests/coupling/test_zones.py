@@ -19,6 +19,7 @@ from .scenes import DRY_BULK, box, channel, coulomb_flow
         ({"polygon": [(0, 0), (1, 1)]}, "at least three"),
         ({"polygon": box(60, 80), "solid_fraction": 0.0}, "solid_fraction"),
         ({"polygon": box(60, 80), "solid_fraction": 0.8}, "densest"),
+        ({"polygon": box(60, 80), "solid_fraction": 0.7}, "one size pack at random"),
         ({"polygon": box(60, 80), "grain_diameter": -0.1}, "positive"),
         ({"polygon": box(60, 80), "grain_diameter": [(0.2, 0.5), (0.4, 0.4)]}, "sum to 1"),
         ({"polygon": box(60, 80), "margin_cells": 0}, "margin_cells"),
