@@ -14,6 +14,12 @@ Example
 >>> coupled.run_until(60.0)                          # doctest: +SKIP
 """
 
+from runout.coupling.calibration import (
+    FrictionCalibration,
+    SlidingLayer,
+    calibrate_friction,
+    sliding_layer_friction,
+)
 from runout.coupling.coupled import DENSITY_TOLERANCE, CoupledFlow
 from runout.coupling.suggest import ZoneSuggestion, suggest_zones
 from runout.coupling.zone import RANDOM_CLOSE_PACKING, Zone, ZoneCells, default_grain_material
@@ -22,9 +28,13 @@ __all__ = [
     "DENSITY_TOLERANCE",
     "RANDOM_CLOSE_PACKING",
     "CoupledFlow",
+    "FrictionCalibration",
+    "SlidingLayer",
     "Zone",
     "ZoneCells",
     "ZoneSuggestion",
+    "calibrate_friction",
     "default_grain_material",
+    "sliding_layer_friction",
     "suggest_zones",
 ]

@@ -44,7 +44,7 @@ def basal_friction(rheology) -> float | None:
 
 
 def default_grain_material(
-    diameter: float, bulk_density: float, friction: float = 0.5
+    diameter: float, bulk_density: float, friction: float = 0.5, rolling_friction: float = 0.0
 ) -> LinearSpringDashpot:
     """A linear spring–dashpot for grains of ``diameter`` in a mixture of ``bulk_density``.
 
@@ -53,13 +53,19 @@ def default_grain_material(
     ``k_n = 2000 ρ g d²``; restitution 0.3 (ζ ≈ 0.36), contact friction ``friction``
     (a zone in a run takes the continuum rheology's Coulomb coefficient, see
     :func:`basal_friction`, so that the grains are not stopped by a friction the
-    continuum does not have), no rolling resistance. A sheared assembly of grains resists
-    more than its contact friction (the interlocking of the grains): calibrate the
-    continuum to the grains, or pass a ``material``, where the two must agree closely.
+    continuum does not have), rolling friction ``rolling_friction`` (default none). A
+    sheared assembly of grains resists more than its contact friction (the interlocking
+    of the grains), and spheres without rolling resistance that roll on the bed resist
+    less: calibrate the continuum to the grains
+    (:func:`runout.coupling.calibrate_friction`), where the two must agree closely.
     """
     kn = 2000.0 * bulk_density * GRAVITY * diameter**2
     return LinearSpringDashpot.from_restitution(
-        kn, 0.3, friction=friction, tangential_damping_ratio=0.3
+        kn,
+        0.3,
+        friction=friction,
+        rolling_friction=rolling_friction,
+        tangential_damping_ratio=0.3,
     )
 
 
