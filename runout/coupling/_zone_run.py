@@ -15,6 +15,12 @@ The exchange, at every step of the continuum while the zone is awake:
    free slot defers the birth: the inlet *backs up* — the pending volume grows (reported
    as ``pending`` and its peak as ``peak_pending``) while the continuum upstream keeps
    flowing in, not feeling the jam.
+   *Remainders.* A cell that the continuum fed nothing in this step (the flow has
+   passed it) and whose pending volume is less than its next grain's passes that
+   remainder, volume and momentum, to the neighbouring cell its velocity points to: a
+   zone cell's pending (where remainders gather into grains), or the continuum at a
+   core node outside the zone (counted as released), so that no material is stranded
+   in a zone after the flow (a remainder at rest, or pointing off the grid, stays).
 3. **DEM.** The zone's :class:`runout.dem.Simulation` runs to the continuum's time at its
    own step.
 4. **Release.** Grains whose centre's nearest node is outside the zone are removed; their
@@ -56,7 +62,13 @@ __all__ = ["ZoneLedger", "ZoneRun"]
 
 @dataclass
 class ZoneLedger:
-    """Volumes (m³, bulk) and momentum (m³·m/s, map x, y) through a zone."""
+    """Volumes (m³, bulk) and momentum (m³·m/s, map x, y) through a zone.
+
+    ``passed_on`` is the pending remainder handed from a cell the flow has passed to the
+    next (cells of the zone or the continuum beyond); ``passed_out`` and
+    ``momentum_passed_out`` the part of it that left the zone to the continuum (also in
+    ``released`` and ``momentum_released``): the momentum captured is that born, pending
+    and passed out."""
 
     captured: float = 0.0
     released: float = 0.0
@@ -67,6 +79,9 @@ class ZoneLedger:
     momentum_captured: NDArray = field(default_factory=lambda: np.zeros(2))
     momentum_born: NDArray = field(default_factory=lambda: np.zeros(2))
     momentum_released: NDArray = field(default_factory=lambda: np.zeros(2))
+    passed_on: float = 0.0
+    passed_out: float = 0.0
+    momentum_passed_out: NDArray = field(default_factory=lambda: np.zeros(2))
     discarded_energy: float = 0.0
     born_energy_grains: float = 0.0
     born_energy_continuum: float = 0.0
@@ -97,6 +112,7 @@ class ZoneRun:
         self.index[nodes] = np.arange(nodes.size)
         self.pend_v = np.zeros(nodes.size)
         self.pend_p = np.zeros((nodes.size, 2))
+        self.fed = np.zeros(nodes.size, dtype=bool)  # captured in this exchange
         sizes, fractions = zone.grain_sizes()
         self.sizes, self.fractions = sizes, fractions
         self.next_d = self._draw(nodes.size)
@@ -192,8 +208,10 @@ class ZoneRun:
         flow = self.flow
         V = flow._state[0]
         wet = np.flatnonzero(V[self.rows, self.cols] > 0.0)
+        self.fed[:] = False
         if wet.size == 0:
             return
+        self.fed[wet] = True
         vol, mom = flow.remove_material(self.cells.nodes[wet])
         self.pend_v[wet] += vol
         self.pend_p[wet] += mom
@@ -273,6 +291,73 @@ class ZoneRun:
         self.ledger.born_energy_grains += float(0.5 * (m * (vs * vs).sum(axis=1)).sum())
         self.ledger.born += int(ds.size)
         return int(ds.size)
+
+    def pass_on(self, rest_speed: float) -> None:
+        """Hand the remainders of the cells the flow has passed to the next cell.
+
+        A cell not fed in this exchange whose pending volume is below its next grain's
+        bulk volume gives it, with its momentum, to the neighbour (of the eight) its
+        velocity points to: to that cell's pending if it is in the zone, else to the
+        continuum if it is a core node. Remainders at rest (speed at most
+        ``rest_speed``) or pointing off the grid or to a closed node stay.
+        """
+        if self.sim is None:
+            return
+        need = self.bulk_volume_of(self.next_d)
+        stale = np.flatnonzero(~self.fed & (self.pend_v > 0.0) & (self.pend_v < need))
+        if stale.size == 0:
+            return
+        u = self.pend_p[stale] / self.pend_v[stale, None]
+        speed = np.sqrt((u * u).sum(axis=1))
+        moving = speed > rest_speed
+        stale, u, speed = stale[moving], u[moving], speed[moving]
+        if stale.size == 0:
+            return
+        grid = self.flow.grid
+        nr, nc = grid.shape
+        # eight directions: a component counts where it is above sin 22.5° of the speed
+        step = np.where(np.abs(u) > math.sin(math.pi / 8.0) * speed[:, None], np.sign(u), 0.0)
+        node = self.cells.nodes[stale]
+        r = node // nc + step[:, 1].astype(np.int64)
+        c = node % nc + step[:, 0].astype(np.int64)
+        on = (r >= 0) & (r < nr) & (c >= 0) & (c < nc)
+        dest = np.where(on, r * nc + c, -1)
+        status = np.asarray(grid.status_at_node)
+        core = np.zeros(stale.size, dtype=bool)
+        core[on] = status[dest[on]] == grid.BC_NODE_IS_CORE
+        inner = np.zeros(stale.size, dtype=bool)
+        inner[core] = self.cells.inside[dest[core]]
+        gone = stale[core]
+        vol, mom = self.pend_v[gone].copy(), self.pend_p[gone].copy()
+        inner = inner[core]
+        dest = dest[core]
+        self.ledger.passed_on += float(vol.sum())
+        self.pend_v[gone] = 0.0
+        self.pend_p[gone] = 0.0
+        to_zone = self.index[dest[inner]]
+        np.add.at(self.pend_v, to_zone, vol[inner])
+        np.add.at(self.pend_p, to_zone, mom[inner])
+        out = ~inner
+        if np.any(out):
+            targets, where = np.unique(dest[out], return_inverse=True)
+            v_out = np.bincount(where, weights=vol[out], minlength=targets.size)
+            m_out = np.column_stack(
+                [np.bincount(where, weights=mom[out, a], minlength=targets.size) for a in (0, 1)]
+            )
+            self.flow.add_material(targets, v_out, m_out)
+            self.ledger.released += float(v_out.sum())
+            self.ledger.passed_out += float(v_out.sum())
+            self.ledger.momentum_released += m_out.sum(axis=0)
+            self.ledger.momentum_passed_out += m_out.sum(axis=0)
+
+    def moving_pending(self, rest_speed: float) -> float:
+        """Pending volume (m³) moving faster than ``rest_speed``."""
+        vol = self.pend_v
+        wet = vol > 0.0
+        if not np.any(wet):
+            return 0.0
+        u = self.pend_p[wet] / vol[wet, None]
+        return float(vol[wet][np.sqrt((u * u).sum(axis=1)) > rest_speed].sum())
 
     def run_dem(self, t: float) -> None:
         """Advance the zone's DEM to time ``t`` (s), at its own step."""

@@ -10,10 +10,11 @@ Time. While every zone sleeps, the continuum takes exactly the steps of a run wi
 the zones (one compiled step per call, the margins looked at between steps: the
 continuum's CFL-limited step moves material less than a cell, and the margin is at
 least one cell wide). Once a zone is awake, every continuum step is an exchange: the
-capture, the births, the zone's DEM run to the continuum's time at its own critical
-step, the release. The continuum's step is further limited so that no grain moves more
-than half a cell between exchanges (the grains leaving the zone are found at every
-exchange, before they can cross the margin, which the DEM's terrain window covers).
+capture, the births, the remainders of the cells the flow has passed handed on, the
+zone's DEM run to the continuum's time at its own critical step, the release. The
+continuum's step is further limited so that no grain moves more than half a cell between
+exchanges (the grains leaving the zone are found at every exchange, before they can
+cross the margin, which the DEM's terrain window covers).
 
 Fields. Inside an awake zone the continuum holds no material; the output fields there
 (thickness, velocity, speed, their peaks, the arrival time and the deposit) are
@@ -317,7 +318,7 @@ class CoupledFlow:
             if vmax > 0.0:
                 cap = min(target, flow.time + 0.5 * min(flow.grid.dx, flow.grid.dy) / vmax)
             quiet = all(z.max_speed() <= flow.rest_speed for z in awake) and not any(
-                z.pending_volume() > 0.0 and z.sim is not None for z in awake
+                z.moving_pending(flow.rest_speed) > 0.0 and z.sim is not None for z in awake
             )
             clock = time.perf_counter()
             status = flow._run_steps(1, cap, stop_at_rest and quiet)
@@ -328,6 +329,7 @@ class CoupledFlow:
             for z in awake:
                 z.capture()
                 z.birth()
+                z.pass_on(flow.rest_speed)
                 tock = time.perf_counter()
                 z.run_dem(flow.time)
                 clock = time.perf_counter()

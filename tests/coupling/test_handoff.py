@@ -107,11 +107,16 @@ def test_momentum_handed_over_is_received(sloshing):
     coupled, _ = sloshing
     led = coupled.zones[0].ledger
     pending = coupled.zones[0].pend_p.sum(axis=0)
-    # what the continuum gave = what the grains were born with + what still waits
+    # what the continuum gave = what the grains were born with + what still waits + the
+    # remainders passed out of the zone
     scale = np.abs(led.momentum_captured).max()
     assert np.allclose(
-        led.momentum_born + pending, led.momentum_captured, rtol=0, atol=1e-12 * scale
+        led.momentum_born + pending + led.momentum_passed_out,
+        led.momentum_captured,
+        rtol=0,
+        atol=1e-12 * scale,
     )
+    assert 0.0 < led.passed_out < 0.05 * led.captured
     # the grains' kinetic energy at birth is the continuum's
     assert led.born_energy_grains == pytest.approx(led.born_energy_continuum, rel=1e-12)
 
@@ -160,3 +165,40 @@ def test_born_grains_do_not_overlap():
     assert worst[0] <= 0.01
     assert led.born_energy_grains == pytest.approx(led.born_energy_continuum, rel=0.01)
     assert np.all(np.isfinite(zone.sim.positions))
+
+
+def test_remainders_of_passed_cells_move_on():
+    """A cell the flow no longer feeds passes its remainder (below a grain) to the cell
+    its velocity points to, inside the zone or, at the zone's edge, to the continuum;
+    a remainder at rest stays."""
+    grid = channel(release=(10.0, 20.0))
+    flow = coulomb_flow(grid, friction_angle=30.0)
+    coupled = CoupledFlow(flow, [Zone(polygon=box(60.5, 70), grain_diameter=0.4)])
+    zone = coupled.zones[0]
+    zone.wake()
+    nodes = zone.cells.nodes
+    x, y = grid.x_of_node[nodes], grid.y_of_node[nodes]
+    half = 0.5 * float(zone.bulk_volume_of(zone.sizes[0]))
+    first = int(np.flatnonzero((x == x.min()) & (y == 10.0))[0])  # x = 62
+    last = int(np.flatnonzero((x == x.max()) & (y == 10.0))[0])  # x = 70
+    still = int(np.flatnonzero((x == x.min()) & (y == 14.0))[0])
+    zone.pend_v[[first, last, still]] = half
+    zone.pend_p[first] = (3.0 * half, 0.1 * half)  # along +x
+    zone.pend_p[last] = (3.0 * half, 0.0)
+    before = flow.total_volume()
+    zone.pass_on(flow.rest_speed)
+    nxt = int(zone.index[nodes[first] + 1])
+    assert zone.pend_v[first] == 0.0 and zone.pend_v[nxt] == half
+    assert np.array_equal(zone.pend_p[nxt], [3.0 * half, 0.1 * half])
+    assert zone.pend_v[last] == 0.0  # into the continuum at x = 72
+    assert flow.total_volume() == pytest.approx(before + half, rel=1e-12)
+    assert zone.ledger.released == half and zone.ledger.passed_out == half
+    assert zone.ledger.passed_on == 2.0 * half
+    assert np.array_equal(zone.ledger.momentum_passed_out, [3.0 * half, 0.0])
+    assert zone.pend_v[still] == half  # at rest
+    b = coupled.mass_balance()
+    assert b["pending"] == pytest.approx(2.0 * half, rel=1e-12)
+    # a cell the continuum fed in this exchange keeps its remainder
+    zone.fed[nxt] = True
+    zone.pass_on(flow.rest_speed)
+    assert zone.pend_v[nxt] == half
