@@ -1,4 +1,4 @@
-"""Small scenes for the coupling tests: a channel on a slope and a bowl."""
+"""Small scenes for the coupling tests: a channel on a slope, a bowl, an open slope."""
 
 from __future__ import annotations
 
@@ -50,3 +50,23 @@ def coulomb_flow(grid, friction_angle: float = 20.0, **kwargs) -> DepthAveragedF
     return DepthAveragedFlow(
         grid, Coulomb(friction_angle=friction_angle, density=DRY_BULK), **kwargs
     )
+
+
+def open_slope(
+    nx: int = 111,
+    ny: int = 32,
+    slope: float = 30.0,
+    toe: float = 100.0,
+    release=(10.0, 30.0),
+    depth: float = 2.0,
+):
+    """A 2 m grid: a plane at ``slope`` down to x = ``toe``, then flat, wide enough that
+    the flow reaches no edge (all closed); ``depth`` released 12 m wide in the middle."""
+    grid = RasterModelGrid((ny, nx), xy_spacing=2.0)
+    x, y = grid.x_of_node, grid.y_of_node
+    z = np.maximum(toe - x, 0.0) * math.tan(math.radians(slope))
+    grid.add_field("topographic__elevation", z, at="node")
+    h = grid.add_zeros("flow__thickness", at="node")
+    h[(x > release[0]) & (x < release[1]) & (np.abs(y - (ny - 1.0)) < 6.0)] = depth
+    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+    return grid
