@@ -18,9 +18,9 @@ spheres without rolling resistance rolls on its lowest grains and resists much l
 than its contact friction, and differently at each slope and thickness; with a rolling
 friction at least the contact friction the lowest grains slide and the layer moves as a
 block at ``μ_eff`` equal to the contact friction. (Measured with the default material of
-0.4 m grains on 2 m cells: contact friction 0.5 without rolling resistance gives
-``μ_eff`` 0.27–0.32 over 30–35° and 0.5–1 m; contact and rolling friction 0.35 give
-0.349–0.352 over 25–35° and 0.5–1 m.)
+0.4 m grains on 2 m cells, ``benchmarks/coupling_open_slope.py``: contact friction 0.35
+without rolling resistance gives ``μ_eff`` 0.165–0.266 over 25–35° and 0.15–1 m;
+contact and rolling friction 0.35 give 0.349–0.352.)
 """
 
 from __future__ import annotations
