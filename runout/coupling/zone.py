@@ -56,7 +56,10 @@ def basal_friction(rheology) -> float | None:
 
 
 def default_grain_material(
-    diameter: float, bulk_density: float, friction: float = 0.5
+    diameter: float,
+    bulk_density: float,
+    friction: float = 0.5,
+    rolling_friction: float | None = None,
 ) -> LinearSpringDashpot:
     """A linear spring–dashpot for grains of ``diameter`` in a mixture of ``bulk_density``.
 
@@ -65,15 +68,22 @@ def default_grain_material(
     ``k_n = 2000 ρ g d²``; restitution 0.3 (ζ ≈ 0.36), contact friction ``friction``
     (a zone in a run takes the continuum rheology's Coulomb coefficient, see
     :func:`basal_friction`, so that the grains are not stopped by a friction the
-    continuum does not have) and the same rolling friction (a sphere without rolling
-    resistance rolls down any slope: a layer of them flows where the continuum's
-    Coulomb material stands still). A sheared assembly of grains resists more than its
-    contact friction (the interlocking of the grains): calibrate the continuum to the
-    grains, or pass a ``material``, where the two must agree closely.
+    continuum does not have) and rolling friction ``rolling_friction`` (default: the
+    contact friction). Spheres without rolling resistance roll on the bed: a layer of
+    them resists less than its contact friction, and not as a Coulomb material (its
+    ``μ_eff`` varies by 45 % with slope and thickness in the calibration of
+    :func:`runout.coupling.calibrate_friction`); with rolling friction equal to the
+    contact friction the layer slides as a block at ``μ_eff`` ≈ the contact friction.
+    Calibrate the continuum to the grains where the two must agree closely.
     """
     kn = 2000.0 * bulk_density * GRAVITY * diameter**2
+    rolling = friction if rolling_friction is None else rolling_friction
     return LinearSpringDashpot.from_restitution(
-        kn, 0.3, friction=friction, rolling_friction=friction, tangential_damping_ratio=0.3
+        kn,
+        0.3,
+        friction=friction,
+        rolling_friction=rolling,
+        tangential_damping_ratio=0.3,
     )
 
 
