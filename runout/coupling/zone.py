@@ -19,6 +19,7 @@ from runout.dem.materials import LinearSpringDashpot, Material
 from runout.dem.walls import Box, Cylinder, Plane, Wall
 
 __all__ = [
+    "EQUAL_SPHERES_PACKING",
     "RANDOM_CLOSE_PACKING",
     "Zone",
     "ZoneCells",
@@ -28,7 +29,18 @@ __all__ = [
 ]
 
 RANDOM_CLOSE_PACKING = 0.74
-"""The largest solid fraction accepted (the densest packing of equal spheres)."""
+"""The largest solid fraction accepted for a mixture of sizes (the densest packing of
+equal spheres; mixtures pack denser than one size can at random)."""
+
+EQUAL_SPHERES_PACKING = 0.64
+"""The largest solid fraction accepted for grains of one size: their random close
+packing. Above it the grains could not hold the bulk volume they carry: a pile of them
+would stand higher than the continuum's material it replaces."""
+
+
+def phi_ok(phi: float) -> bool:
+    """Whether a solid fraction is a finite number in (0, RANDOM_CLOSE_PACKING]."""
+    return math.isfinite(phi) and 0.0 < phi <= RANDOM_CLOSE_PACKING
 
 
 def basal_friction(rheology) -> float | None:
@@ -44,7 +56,10 @@ def basal_friction(rheology) -> float | None:
 
 
 def default_grain_material(
-    diameter: float, bulk_density: float, friction: float = 0.5
+    diameter: float,
+    bulk_density: float,
+    friction: float = 0.5,
+    rolling_friction: float | None = None,
 ) -> LinearSpringDashpot:
     """A linear spring–dashpot for grains of ``diameter`` in a mixture of ``bulk_density``.
 
@@ -53,15 +68,22 @@ def default_grain_material(
     ``k_n = 2000 ρ g d²``; restitution 0.3 (ζ ≈ 0.36), contact friction ``friction``
     (a zone in a run takes the continuum rheology's Coulomb coefficient, see
     :func:`basal_friction`, so that the grains are not stopped by a friction the
-    continuum does not have) and the same rolling friction (a sphere without rolling
-    resistance rolls down any slope: a layer of them flows where the continuum's
-    Coulomb material stands still). A sheared assembly of grains resists more than its
-    contact friction (the interlocking of the grains): calibrate the continuum to the
-    grains, or pass a ``material``, where the two must agree closely.
+    continuum does not have) and rolling friction ``rolling_friction`` (default: the
+    contact friction). Spheres without rolling resistance roll on the bed: a layer of
+    them resists less than its contact friction, and not as a Coulomb material (its
+    ``μ_eff`` varies by 45 % with slope and thickness in the calibration of
+    :func:`runout.coupling.calibrate_friction`); with rolling friction equal to the
+    contact friction the layer slides as a block at ``μ_eff`` ≈ the contact friction.
+    Calibrate the continuum to the grains where the two must agree closely.
     """
     kn = 2000.0 * bulk_density * GRAVITY * diameter**2
+    rolling = friction if rolling_friction is None else rolling_friction
     return LinearSpringDashpot.from_restitution(
-        kn, 0.3, friction=friction, rolling_friction=friction, tangential_damping_ratio=0.3
+        kn,
+        0.3,
+        friction=friction,
+        rolling_friction=rolling,
+        tangential_damping_ratio=0.3,
     )
 
 
@@ -104,9 +126,10 @@ class Zone:
         Grain diameter (m), or a mixture: diameters with the fractions of the solid
         volume they make up (summing to one).
     solid_fraction : float
-        Solid fraction φ in (0, 0.74] that converts the continuum's bulk volume into the
-        grains' solid volume: a grain of solid volume ``V_s`` carries the bulk volume
-        ``V_s / φ``.
+        Solid fraction φ that converts the continuum's bulk volume into the grains' solid
+        volume: a grain of solid volume ``V_s`` carries the bulk volume ``V_s / φ``. In
+        (0, 0.64] for one grain size (the random close packing of equal spheres), (0,
+        0.74] for a mixture.
     grain_density : float
         Density of the grains' solid (kg/m³).
     material : runout.dem.LinearSpringDashpot or runout.dem.HertzMindlin, optional
@@ -151,6 +174,16 @@ class Zone:
             if not np.all(np.isfinite(poly)):
                 raise ValueError(f"{what}: polygon vertices must be finite")
         sizes, fractions = self.grain_sizes()
+        if (
+            sizes.size == 1
+            and phi_ok(self.solid_fraction)
+            and self.solid_fraction > EQUAL_SPHERES_PACKING
+        ):
+            raise ValueError(
+                f"{what}: solid_fraction {self.solid_fraction:g} is above what grains of one "
+                f"size pack at random ({EQUAL_SPHERES_PACKING}): give a mixture of sizes or a "
+                "lower solid fraction"
+            )
         if not (np.all(np.isfinite(sizes)) and np.all(sizes > 0.0)):
             raise ValueError(f"{what}: grain diameters must be positive, got {sizes.tolist()}")
         if not (np.all(fractions > 0.0) and abs(fractions.sum() - 1.0) < 1e-9):
@@ -159,7 +192,7 @@ class Zone:
                 f"{fractions.tolist()}"
             )
         phi = self.solid_fraction
-        if not (math.isfinite(phi) and 0.0 < phi <= RANDOM_CLOSE_PACKING):
+        if not phi_ok(phi):
             raise ValueError(
                 f"{what}: solid_fraction must be in (0, {RANDOM_CLOSE_PACKING}] (the densest "
                 f"packing of spheres), got {phi!r}"
