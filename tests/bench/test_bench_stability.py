@@ -39,18 +39,6 @@ def test_depthavg_silently_wrong_class_is_empty_up_to_125_percent_of_the_limit(f
     assert not [r for r in flow_map if r["status"] == "silently-wrong" and r["courant"] <= 1.25]
 
 
-def test_depthavg_silently_wrong_class_is_empty_up_to_125_percent_of_the_limit(flow_map):
-    assert not [r for r in flow_map if r["status"] == "silently-wrong" and r["courant"] <= 1.25]
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: the first-order radial dam break at a forced Courant number 1.5 "
-    "finishes without an InstabilityError, its total energy 2.6 times the initial one and "
-    "its symmetry broken (the solver's energy-growth check, which bounds the kinetic energy "
-    "by twice the initial total, misses it by t = 0.5 s): a known defect of the guard, to be "
-    "fixed with a check on the total mechanical energy",
-)
 def test_depthavg_silently_wrong_class_is_empty(flow_map):
     assert not [r for r in flow_map if r["status"] == "silently-wrong"]
 
