@@ -60,7 +60,12 @@ from runout.coupling.zone import (
 )
 from runout.depthavg._layout import PAD
 
-__all__ = ["ZoneLedger", "ZoneRun"]
+__all__ = ["IMPACT_SPEED_FLOOR", "ZoneLedger", "ZoneRun"]
+
+IMPACT_SPEED_FLOOR = 5.0
+"""Speed (m/s) the grains' default stiffness is made for at the least: the
+fastest continuum in the zone and its margin when the zone wakes, and no less than this
+(see :func:`runout.coupling.zone.default_grain_material`)."""
 
 
 @dataclass
@@ -157,6 +162,17 @@ class ZoneRun:
         """Whether the zone has woken (its DEM, or its pass-through, runs)."""
         return self._awake
 
+    def arriving_speed(self) -> float:
+        """The largest speed (m/s) of the continuum in the zone and its margin now."""
+        V, PX, PY = self.flow._state
+        rows = np.concatenate((self.rows, self.mrows))
+        cols = np.concatenate((self.cols, self.mcols))
+        v = V[rows, cols]
+        wet = v > 0.0
+        if not np.any(wet):
+            return 0.0
+        return float((np.hypot(PX[rows, cols][wet], PY[rows, cols][wet]) / v[wet]).max())
+
     def reached(self) -> bool:
         """Material in the zone or its margin (it wakes a dormant zone)."""
         V = self.flow._state[0]
@@ -174,7 +190,11 @@ class ZoneRun:
         grid = self.flow.grid
         mu = basal_friction(self.flow.rheology)
         mat = self.zone.material or default_grain_material(
-            float(self.sizes @ self.fractions), self.bulk_density, 0.5 if mu is None else mu
+            float(self.sizes @ self.fractions),
+            self.bulk_density,
+            0.5 if mu is None else mu,
+            impact_speed=max(IMPACT_SPEED_FLOOR, self.arriving_speed()),
+            grain_density=self.grain_density,
         )
         self.material = mat
         sim = Simulation(dim=3, gravity=(0.0, 0.0, -GRAVITY))

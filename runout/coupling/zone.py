@@ -60,12 +60,18 @@ def default_grain_material(
     bulk_density: float,
     friction: float = 0.5,
     rolling_friction: float | None = None,
+    impact_speed: float = 0.0,
+    grain_density: float | None = None,
 ) -> LinearSpringDashpot:
     """A linear spring–dashpot for grains of ``diameter`` in a mixture of ``bulk_density``.
 
     The stiffness makes the static overlap under a column ten grains deep 0.5 % of a
     diameter: ``k_n = F / δ`` with ``F = ρ g (10 d) d²`` and ``δ = 0.005 d``, i.e.
-    ``k_n = 2000 ρ g d²``; restitution 0.3 (ζ ≈ 0.36), contact friction ``friction``
+    ``k_n = 2000 ρ g d²``; and, given an ``impact_speed`` v (m/s) and the grains'
+    ``grain_density``, at least so stiff that a grain arriving at v on a wall overlaps it
+    by no more than a tenth of its radius, ``k_n ≥ m (v / 0.1 r)²`` (a stream arriving at
+    8 m/s pressed grains with the static stiffness alone past the DEM's overlap limit);
+    restitution 0.3 (ζ ≈ 0.36), contact friction ``friction``
     (a zone in a run takes the continuum rheology's Coulomb coefficient, see
     :func:`basal_friction`, so that the grains are not stopped by a friction the
     continuum does not have) and rolling friction ``rolling_friction`` (default: the
@@ -77,6 +83,10 @@ def default_grain_material(
     Calibrate the continuum to the grains where the two must agree closely.
     """
     kn = 2000.0 * bulk_density * GRAVITY * diameter**2
+    if impact_speed > 0.0:
+        rho = bulk_density if grain_density is None else grain_density
+        mass = rho * math.pi / 6.0 * diameter**3
+        kn = max(kn, mass * (impact_speed / (0.05 * diameter)) ** 2)
     rolling = friction if rolling_friction is None else rolling_friction
     return LinearSpringDashpot.from_restitution(
         kn,
