@@ -9,12 +9,32 @@ and velocities) and the volumes.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
 from runout.fields import PEAK_FIELDS
 
-__all__ = ["PEAK_FIELDS", "FlowModel"]
+__all__ = ["PEAK_FIELDS", "FlowModel", "check_run_until", "next_output_time"]
+
+
+def check_run_until(now: float, t_end: float, output_interval: float | None) -> None:
+    """Refuse ``run_until`` arguments a flow model cannot run: an end time before ``now``
+    or not finite, an output interval that is not a positive finite time."""
+    if not (math.isfinite(t_end) and t_end >= now):
+        raise ValueError(f"t_end must be a finite time >= the current time {now}, got {t_end!r}")
+    if output_interval is not None and not (
+        output_interval > 0.0 and math.isfinite(output_interval)
+    ):
+        raise ValueError(f"output_interval must be a positive time in s, got {output_interval!r}")
+
+
+def next_output_time(now: float, t_end: float, output_interval: float | None) -> float:
+    """The next output time ``k · output_interval`` after ``now`` (``t_end`` at the most)."""
+    if output_interval is None:
+        return t_end
+    k = math.floor(now / output_interval + 1e-9) + 1
+    return min(t_end, k * output_interval)
 
 
 @runtime_checkable

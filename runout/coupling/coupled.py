@@ -24,7 +24,6 @@ the end, and put back to the continuum's own values before it runs again.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Sequence
 
@@ -33,6 +32,7 @@ import numpy as np
 from runout.coupling._zone_run import ZoneRun
 from runout.coupling.zone import Zone
 from runout.depthavg import _driver as drv
+from runout.flowmodel import check_run_until, next_output_time
 
 __all__ = ["DENSITY_TOLERANCE", "CoupledFlow"]
 
@@ -254,16 +254,7 @@ class CoupledFlow:
         ``callback(self)`` runs at the start, at every output time and at the end.
         """
         flow = self.flow
-        if not (math.isfinite(t_end) and t_end >= flow.time):
-            raise ValueError(
-                f"t_end must be a finite time >= the current time {flow.time}, got {t_end!r}"
-            )
-        if output_interval is not None and not (
-            output_interval > 0.0 and math.isfinite(output_interval)
-        ):
-            raise ValueError(
-                f"output_interval must be a positive time in s, got {output_interval!r}"
-            )
+        check_run_until(flow.time, t_end, output_interval)
         self._restore()
         flow._sync_in()
         self._wake_reached()
@@ -273,11 +264,7 @@ class CoupledFlow:
         start = flow.time
         try:
             while flow.time < t_end:
-                if output_interval is None:
-                    target = t_end
-                else:
-                    k = math.floor(flow.time / output_interval + 1e-9) + 1
-                    target = min(t_end, k * output_interval)
+                target = next_output_time(flow.time, t_end, output_interval)
                 rest = self._advance(target, stop_at_rest)
                 if bar is not None:
                     bar.n = flow.time - start

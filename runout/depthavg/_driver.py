@@ -47,7 +47,7 @@ from runout.depthavg._mass import (
     outflow_factors,
     outflow_factors_serial,
 )
-from runout.depthavg._measures import mechanical_energy, measure_row, record_peak
+from runout.depthavg._measures import measure_row, mechanical_energy, record_peak
 from runout.depthavg._reconstruct import CORE
 from runout.depthavg._stage import (
     BUFFER_ROWS,

@@ -210,9 +210,7 @@ class FieldsMixin:
         wet = core & (V > 0.0)
         safe = np.where(wet, V, 1.0)
         ke = np.where(wet, 0.5 * (PX**2 + PY**2) / safe * (1.0 + geo.gx**2 + geo.gy**2), 0.0)
-        pe = np.where(
-            wet, GRAVITY * V * (geo.z - self._zmin) + 0.5 * GRAVITY * geo.c2 * V * V, 0.0
-        )
+        pe = np.where(wet, GRAVITY * V * (geo.z - self._zmin) + 0.5 * GRAVITY * geo.c2 * V * V, 0.0)
         return float((ke + pe).sum()) * self._grid.dx * self._grid.dy + 1e-12
 
     def _write_fields(self) -> None:

@@ -14,6 +14,7 @@ from runout.constants import GRAVITY
 from runout.depthavg import _driver as drv
 from runout.depthavg._layout import PAD
 from runout.depthavg.errors import InstabilityError
+from runout.flowmodel import check_run_until, next_output_time
 
 __all__ = ["RunMixin"]
 
@@ -63,16 +64,7 @@ class RunMixin:
         float
             The time reached.
         """
-        if not (math.isfinite(t_end) and t_end >= self._time):
-            raise ValueError(
-                f"t_end must be a finite time >= the current time {self._time}, got {t_end!r}"
-            )
-        if output_interval is not None and not (
-            output_interval > 0.0 and math.isfinite(output_interval)
-        ):
-            raise ValueError(
-                f"output_interval must be a positive time in s, got {output_interval!r}"
-            )
+        check_run_until(self._time, t_end, output_interval)
         self._sync_in()
         self._write_fields()
         if callback is not None:
@@ -93,11 +85,7 @@ class RunMixin:
         last_called = self._time
         try:
             while self._time < t_end:
-                if output_interval is None:
-                    target = t_end
-                else:
-                    k = math.floor(self._time / output_interval + 1e-9) + 1
-                    target = min(t_end, k * output_interval)
+                target = next_output_time(self._time, t_end, output_interval)
                 status = self._advance(target, stop_at_rest, bar=bar, start=start)
                 if status == drv.AT_REST:
                     break
