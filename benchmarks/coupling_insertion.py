@@ -25,7 +25,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -33,6 +32,7 @@ sys.path.insert(0, str(ROOT))
 from landlab import RasterModelGrid  # noqa: E402
 
 from runout.coupling import CoupledFlow, Zone  # noqa: E402
+from runout.coupling._insertion import largest_overlap  # noqa: E402
 from runout.depthavg import DepthAveragedFlow  # noqa: E402
 from runout.rheology import Coulomb  # noqa: E402
 
@@ -64,17 +64,7 @@ def main() -> None:
         if k:
             sim = zone.sim
             rows = sim.rows_of(sim.particle_ids[-k:])
-            pos, rad = sim.positions, sim.radii
-            tree = cKDTree(pos)
-            for row, near in zip(
-                rows, tree.query_ball_point(pos[rows], 2 * rad.max()), strict=True
-            ):
-                for other in near:
-                    if other != row:
-                        d = float(np.linalg.norm(pos[row] - pos[other]))
-                        worst[0] = max(
-                            worst[0], (rad[row] + rad[other] - d) / min(rad[row], rad[other])
-                        )
+            worst[0] = max(worst[0], largest_overlap(sim.positions, sim.radii, rows))
             births[0] += 1
         return k
 

@@ -213,6 +213,12 @@ def time_baseline(root, n, steps, threads, law):
         threads=threads,
         law=law,
     )
+    return run_in_tree(code, root)
+
+
+def run_in_tree(code: str, root) -> dict:
+    """Run ``code`` in a subprocess with ``root`` first on the path; its ``RESULT {json}``
+    line, or the end of its stderr as ``{"error": ...}``."""
     env = dict(os.environ, PYTHONPATH=str(root))
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=3600

@@ -189,14 +189,7 @@ def time_baseline(
         parallel=parallel,
         per_call=per_call,
     )
-    env = dict(os.environ, PYTHONPATH=str(root))
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=3600
-    )
-    for line in out.stdout.splitlines():
-        if line.startswith("RESULT "):
-            return json.loads(line[7:])
-    return {"error": out.stderr[-2000:]}
+    return chute.run_in_tree(code, root)
 
 
 # ---------------------------------------------------------------- LAMMPS

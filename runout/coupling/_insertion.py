@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["GAP", "MAX_LAYERS", "bed_height", "drop_slots"]
+__all__ = ["GAP", "MAX_LAYERS", "bed_height", "drop_slots", "largest_overlap"]
 
 GAP = 0.02
 """Clearance between born grains, and between a grain and the bed, as a fraction of the
@@ -119,3 +119,21 @@ def drop_slots(
         top[j] += step
         k += 1
     return out[:k]
+
+
+def largest_overlap(positions: NDArray, radii: NDArray, rows: NDArray) -> float:
+    """The largest overlap of the grains at ``rows`` with any other grain, as a fraction
+    of the smaller radius (0 when none touches): the check of a birth."""
+    if len(rows) == 0 or positions.shape[0] < 2:
+        return 0.0
+    tree = cKDTree(positions)
+    worst = 0.0
+    near = tree.query_ball_point(positions[rows], 2.0 * float(radii.max()))
+    for row, others in zip(rows, near, strict=True):
+        others = np.asarray([o for o in others if o != row], dtype=np.int64)
+        if others.size == 0:
+            continue
+        d = np.linalg.norm(positions[others] - positions[row], axis=1)
+        gap = (radii[row] + radii[others] - d) / np.minimum(radii[row], radii[others])
+        worst = max(worst, float(gap.max()))
+    return worst

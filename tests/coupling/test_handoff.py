@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 
 from runout.coupling import CoupledFlow, Zone
+from runout.coupling._insertion import largest_overlap
 from runout.fields import PEAK_FIELDS
 
 from .scenes import bowl, box, channel, coulomb_flow
@@ -145,13 +145,7 @@ def test_born_grains_do_not_overlap():
         if k:
             sim = zone.sim
             rows = sim.rows_of(sim.particle_ids[-k:])
-            x, r = sim.positions, sim.radii
-            tree = cKDTree(x)
-            for row, near in zip(rows, tree.query_ball_point(x[rows], 2.0 * r.max()), strict=True):
-                for other in near:
-                    if other != row:
-                        d = np.linalg.norm(x[row] - x[other])
-                        worst[0] = max(worst[0], (r[row] + r[other] - d) / min(r[row], r[other]))
+            worst[0] = max(worst[0], largest_overlap(sim.positions, sim.radii, rows))
         return k
 
     zone.birth = birth_and_check
