@@ -33,6 +33,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         charts=not args.no_charts,
         stability=not args.no_stability,
         progress=True,
+        report=_docs_page(out) if args.docs else None,
     )
     statuses = ds["status"].values
     counts = {s: int((statuses == s).sum()) for s in sorted(set(statuses))}
@@ -46,6 +47,18 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     for path in sorted(out.iterdir()):
         print(f"  {path.resolve()}")
     return 0
+
+
+def _docs_page(out: Path) -> Path | None:
+    """``docs/benchmarks.md`` of the source checkout runout runs from (None outside one)."""
+    import runout
+
+    root = Path(runout.__file__).resolve().parents[1]
+    if not (root / "pyproject.toml").exists() or not (root / "docs").is_dir():
+        print("bench      --docs: not running from a source checkout; the report stays in "
+              f"{out}", file=sys.stderr)  # fmt: skip
+        return None
+    return root / "docs" / "benchmarks.md"
 
 
 def add_command(sub) -> None:
@@ -75,4 +88,10 @@ def add_command(sub) -> None:
     )
     bench.add_argument("--no-charts", action="store_true", help="write the table only")
     bench.add_argument("--no-stability", action="store_true", help="skip the stability maps")
+    bench.add_argument(
+        "--docs",
+        action="store_true",
+        help="also write the report to docs/benchmarks.md of the source checkout (the "
+        "charts it links stay in the output folder)",
+    )
     bench.set_defaults(func=_cmd_bench)

@@ -216,6 +216,7 @@ def run_bench(
     charts: bool = True,
     stability: bool = True,
     progress: bool = False,
+    report: str | Path | None = None,
 ):
     """Run the verification cases over their ladders and write the table and charts.
 
@@ -236,6 +237,9 @@ def run_bench(
         Run the coarse stability maps too (their tables and figures).
     progress : bool
         Print one line per trial.
+    report : str or Path, optional
+        Also write the report here (e.g. ``docs/benchmarks.md`` of a checkout); it is
+        always written as ``benchmarks.md`` in ``directory``.
 
     Returns
     -------
@@ -274,9 +278,15 @@ def run_bench(
         from runout.bench.chart import write_charts
 
         write_charts(ds, directory)
+    maps = None
     if stability:
         from runout.bench.stability import write_stability_maps
 
-        write_stability_maps(directory, quick=quick)
+        maps = write_stability_maps(directory, quick=quick)
     ds.attrs["total_time_s"] = time.perf_counter() - start
+    from runout.bench.report import write_report
+
+    write_report(ds, directory, maps)
+    if report is not None:
+        write_report(ds, directory, maps, path=report)
     return ds
