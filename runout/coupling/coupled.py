@@ -321,7 +321,7 @@ class CoupledFlow:
                 z.birth()
                 z.pass_on(flow.rest_speed)
                 tock = time.perf_counter()
-                z.run_dem(flow.time)
+                self._run_zone(z)
                 clock = time.perf_counter()
                 self.timings["dem"] += clock - tock
                 z.release()
@@ -333,6 +333,28 @@ class CoupledFlow:
             if status == drv.AT_REST and quiet:
                 return True
         return False
+
+    def _run_zone(self, zone: ZoneRun) -> None:
+        """A zone's DEM to the continuum's time; its blow-up is the run's.
+
+        A :class:`runout.dem.InstabilityError` becomes the continuum's
+        :class:`runout.depthavg.InstabilityError` (the runner and the CLI then end the run
+        as unstable, keeping what was written), naming the zone.
+        """
+        from runout.dem.errors import InstabilityError as DemInstability
+        from runout.depthavg.errors import InstabilityError
+
+        try:
+            zone.run_dem(self.flow.time)
+        except DemInstability as exc:
+            k = self._zones.index(zone)
+            name = zone.zone.name or f"zone {k}"
+            raise InstabilityError(
+                f"the DEM of {name} became unstable near t = {self.flow.time:.6g} s: {exc}",
+                time=self.flow.time,
+                step=self.flow.steps,
+                node=-1,
+            ) from exc
 
     def _wake_reached(self) -> None:
         clock = time.perf_counter()

@@ -196,3 +196,17 @@ def test_remainders_of_passed_cells_move_on():
     zone.fed[nxt] = True
     zone.pass_on(flow.rest_speed)
     assert zone.pend_v[nxt] == half
+
+
+def test_a_dem_blow_up_ends_the_coupled_run_as_unstable():
+    """Grains far too soft for the flow press into each other past the DEM's overlap
+    limit: the run stops with the continuum's InstabilityError naming the zone."""
+    from runout.dem import LinearSpringDashpot
+    from runout.depthavg import InstabilityError
+
+    grid = channel(slope=30.0, release=(2.0, 40.0))
+    soft = LinearSpringDashpot(normal_stiffness=10.0, damping_ratio=0.3, friction=0.3)
+    zone = Zone(polygon=box(60.5, 90), material=soft, name="soft")
+    coupled = CoupledFlow(coulomb_flow(grid, friction_angle=20.0), [zone])
+    with pytest.raises(InstabilityError, match="the DEM of soft became unstable"):
+        coupled.run_until(8.0, stop_at_rest=False)
