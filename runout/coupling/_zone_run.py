@@ -64,8 +64,8 @@ __all__ = ["IMPACT_SPEED_FLOOR", "ZoneLedger", "ZoneRun"]
 
 IMPACT_SPEED_FLOOR = 5.0
 """Speed (m/s) the grains' default stiffness is made for at the least: the
-fastest continuum in the zone and its margin when the zone wakes, and no less than this
-(see :func:`runout.coupling.zone.default_grain_material`)."""
+fastest continuum anywhere when the zone wakes (:meth:`ZoneRun.arriving_speed`), and no
+less than this (see :func:`runout.coupling.zone.default_grain_material`)."""
 
 
 @dataclass
@@ -163,15 +163,21 @@ class ZoneRun:
         return self._awake
 
     def arriving_speed(self) -> float:
-        """The largest speed (m/s) of the continuum in the zone and its margin now."""
+        """The largest speed (m/s) of the continuum's core cells now.
+
+        A zone wakes on the tip of a front, whose cells are too thin to carry a velocity
+        (in the wall channel of the tests the zone and its margin held 0 m/s when it woke,
+        the stream behind the tip 6.8 m/s): the speed that will arrive is looked for in
+        the whole flow, not only near the zone.
+        """
         V, PX, PY = self.flow._state
-        rows = np.concatenate((self.rows, self.mrows))
-        cols = np.concatenate((self.cols, self.mcols))
-        v = V[rows, cols]
-        wet = v > 0.0
+        v = V[PAD:-PAD, PAD:-PAD]
+        px, py = PX[PAD:-PAD, PAD:-PAD], PY[PAD:-PAD, PAD:-PAD]
+        core = np.asarray(self.flow.grid.status_at_node) == self.flow.grid.BC_NODE_IS_CORE
+        wet = core.reshape(v.shape) & (v > 0.0)
         if not np.any(wet):
             return 0.0
-        return float((np.hypot(PX[rows, cols][wet], PY[rows, cols][wet]) / v[wet]).max())
+        return float((np.hypot(px[wet], py[wet]) / v[wet]).max())
 
     def reached(self) -> bool:
         """Material in the zone or its margin (it wakes a dormant zone)."""
