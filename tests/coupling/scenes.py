@@ -75,7 +75,8 @@ def open_slope(
 
 def wall_channel(
     inflow: float, drop: float, wall_x: float = 46.0, grain_diameter: float = 0.3,
-    friction_angle: float = 0.25, nx: int = 45, ramp: float = 16.0, stiffness: float = 1.0,
+    friction_angle: float = 0.25, nx: int = 45, ramp: float = 16.0,
+    impact_speed: float | None = None,
 ):  # fmt: skip
     """A stream against a wall: a 2 m wide channel (one row of 2 m cells between closed
     edges) whose first ``ramp`` m fall by ``drop`` m onto a level bed, a constant
@@ -83,15 +84,17 @@ def wall_channel(
     ``wall_x + 5`` holding a wall across the channel at ``wall_x`` (its upstream face)
     and the channel's sides (planes at y = 1 and 3 m).
 
-    The grains' contact law is the zone's default (contact friction ``tan φ``) with its
-    normal stiffness times ``stiffness``: the default is set by a static load, and a
-    stream arriving faster than about 7 m/s presses the first grains into the wall by
-    more than the DEM's overlap limit (a quarter of the radius).
+    The grains' contact law is the zone's default (:func:`default_grain_material` as the
+    zone picks it when it wakes: contact and rolling friction ``tan φ``, the normal
+    stiffness made for the static load and for an impact at the fastest continuum speed
+    when it wakes, at least 5 m/s; about 6 m/s here, while the stream arrives at the wall
+    at up to 8 m/s), or, given ``impact_speed`` (m/s), the same law made for an impact at
+    that speed.
 
     Returns the :class:`~runout.coupling.CoupledFlow` and the channel's width (m).
     """
     from runout.coupling import CoupledFlow, Zone, default_grain_material
-    from runout.dem import Box, LinearSpringDashpot, Plane
+    from runout.dem import Box, Plane
 
     grid = RasterModelGrid((3, nx), xy_spacing=2.0)
     x = grid.x_of_node
@@ -107,62 +110,52 @@ def wall_channel(
         Plane(point=(wall_x - 10.0, 1.0, 0.0), normal=(0.0, 1.0, 0.0)),
         Plane(point=(wall_x - 10.0, 3.0, 0.0), normal=(0.0, -1.0, 0.0)),
     ]
-    mu = math.tan(math.radians(friction_angle))
-    base = default_grain_material(grain_diameter, DRY_BULK, mu)
-    material = LinearSpringDashpot.from_restitution(
-        stiffness * base.normal_stiffness, 0.3, friction=mu, tangential_damping_ratio=0.3
-    )
+    material = None
+    if impact_speed is not None:
+        mu = math.tan(math.radians(friction_angle))
+        material = default_grain_material(
+            grain_diameter, DRY_BULK, mu, impact_speed=impact_speed, grain_density=2650.0
+        )
     zone = Zone(polygon=box(29.0, wall_x + 5.0, -1.0, 5.0), grain_diameter=grain_diameter,
                 structures=[wall, *sides], material=material, name="wall")  # fmt: skip
     return CoupledFlow(flow, [zone]), 2.0
 
 
-def measure_impact(coupled, t_end: float, width: float, interval: float = 0.25) -> dict:
+def measure_impact(
+    coupled, t_end: float, width: float, interval: float = 0.25, ramp: float = 16.0
+) -> dict:
     """Run a :func:`wall_channel` scene to ``t_end`` and measure the impact on its wall.
 
     Every ``interval`` s: the wall's mean force along x over the interval (from the
-    impulse), the continuum's thickness and speed at x = 28 m (the cell just upstream of
-    the zone) and the zone's coarse-grained thickness and speed along the channel.
-
-    The bore is the upstream end of the deposit against the wall: the columns from the
-    wall up slower than a third of the incoming u and thicker than 1.5 h. The *steady
-    window* is the later half of the time from the first contact with the
-    wall to the bore's reaching x = 33 m (two cells into the zone) or the incoming
-    speed's changing by more than 4 % within 0.5 s (material pushed back into the
-    continuum), whichever comes first. Over it: the mean force, the incoming h and u
-    taken a travel time ``(x_bore − 28) / u`` earlier (the stream grows slowly while the
-    inflow settles), the deposit's thickness h₂ (mean over the columns between the bore
-    and the wall) and the bore's speed c (least squares on its position).
+    impulse) and the profile along the channel of the thickness and the speed along x
+    (the continuum's outside the zone, the zone's coarse-grained fields inside it). See
+    :func:`analyse_impact` for the window and the measures; ``ramp`` is the length of
+    the scene's ramp (the level bed starts there).
     """
     grid = coupled.grid
-    x = grid.x_of_node
-    core = np.asarray(grid.status_at_node) == grid.BC_NODE_IS_CORE
-    upstream = np.flatnonzero((x == 28.0) & core)
+    status = np.asarray(grid.status_at_node)
+    row = np.flatnonzero((status == grid.BC_NODE_IS_CORE) & (grid.y_of_node == 2.0))
     zone = coupled.zones[0]
-    xz = x[zone.cells.nodes]
     wall_x = float(zone.zone.structures[0].center[0]) - 0.5
-    cols = np.unique(xz[xz < wall_x - 1.0])
+    x = grid.x_of_node[row]
+    keep = x < wall_x - 1.0  # the columns upstream of the wall's cell
+    row, x = row[keep], x[keep]
+    zone_x0 = float(grid.x_of_node[zone.cells.nodes].min())
     rec: list[tuple] = []
 
     def sample(model):
         force, _ = model.structure_forces()
         at = model.grid.at_node
-        h = float(at["flow__thickness"][upstream].mean())
-        u = float(at["flow__velocity_x"][upstream].mean())
-        hz = np.array([zone.thickness[xz == c].mean() for c in cols])
-        uz = np.array([zone.velocity[xz == c, 0].mean() for c in cols])
-        rec.append((model.time, float(force[0, 0]), h, u, hz, uz))
+        rec.append((model.time, float(force[0, 0]), at["flow__thickness"][row].tolist(),
+                    at["flow__velocity_x"][row].tolist()))  # fmt: skip
 
     clock = time.process_time()
     coupled.run_until(t_end, output_interval=interval, callback=sample, stop_at_rest=False)
     cpu = time.process_time() - clock
-    series = {
-        "t": [r[0] for r in rec], "force": [r[1] for r in rec], "h": [r[2] for r in rec],
-        "u": [r[3] for r in rec], "columns": cols.tolist(),
-        "thickness": [r[4].tolist() for r in rec], "speed": [r[5].tolist() for r in rec],
-    }  # fmt: skip
+    series = {"t": [r[0] for r in rec], "force": [r[1] for r in rec], "x": x.tolist(),
+              "thickness": [r[2] for r in rec], "speed": [r[3] for r in rec]}  # fmt: skip
     try:
-        out = analyse_impact(series, wall_x, width, interval)
+        out = analyse_impact(series, wall_x, zone_x0, ramp, width)
     except RuntimeError as err:
         err.series = series
         raise
@@ -171,55 +164,75 @@ def measure_impact(coupled, t_end: float, width: float, interval: float = 0.25) 
     return out
 
 
-def analyse_impact(series: dict, wall_x: float, width: float, interval: float) -> dict:
-    """The steady window and its measures from the records of :func:`measure_impact`."""
-    cols = np.asarray(series["columns"])
-    rec = list(zip(series["t"], series["force"], series["h"], series["u"],
-                   map(np.asarray, series["thickness"]), map(np.asarray, series["speed"]),
-                   strict=True))  # fmt: skip
-    t = np.array([r[0] for r in rec])
-    fx = np.array([r[1] for r in rec])
-    h_in = np.array([r[2] for r in rec])
-    u_in = np.array([r[3] for r in rec])
+def analyse_impact(series: dict, wall_x: float, zone_x0: float, ramp: float, width: float) -> dict:
+    """The steady window and its measures from the records of :func:`measure_impact`.
+
+    At each record after the first contact with the wall:
+
+    - the *disturbance* is the first column on the level bed, going downstream from its
+      second column (``ramp + 2``), whose speed is more than 5 % below that column's: the
+      reflected bore, or the zone's inlet, where the continuum climbs onto the grains'
+      raised bed;
+    - the *incoming stream* is the column just upstream of it (and outside the zone, whose
+      first column holds the grains just born), at the same time: h and u there are
+      those of the stream the bore meets (the stream on the level bed is steady over the
+      window);
+    - the *bore* is the upstream end of the deposit against the wall: the columns from
+      the wall up slower than a third of the incoming u (continuum columns included).
+
+    The *steady window* is the later half of the time from the first contact to the
+    bore's reaching the zone's second column (beyond it the continuum's deposit stands
+    against the grains' pile, and its thrust on the pile is not passed to the grains:
+    the coupling raises the continuum's bed there instead) or to the disturbance's
+    reaching the level bed's second column, whichever comes first. Over it: the mean
+    force, the mean incoming h and u, the deposit's h₂ (mean over the columns between the
+    bore and the wall) and the bore's speed c (least squares on its position).
+    """
+    x = np.asarray(series["x"])
+    t = np.asarray(series["t"])
+    fx = np.asarray(series["force"])
+    hp = np.asarray(series["thickness"])
+    up = np.asarray(series["speed"])
     hit = int(np.argmax(fx > 0.0))
     if fx[hit] <= 0.0:
         raise RuntimeError("the stream did not reach the wall")
-    bore = np.full(t.size, np.nan)
-    for k in range(hit, t.size):
-        rest = (rec[k][5] < u_in[k] / 3.0) & (rec[k][4] > 1.5 * h_in[k])
-        j = cols.size
+    ref = int(np.argmin(np.abs(x - (ramp + 2.0))))
+    last = int(np.flatnonzero(x < zone_x0)[-1])  # the last continuum column
+    n = t.size
+    probe = np.full(n, -1)
+    bore = np.full(n, np.nan)
+    for k in range(hit, n):
+        slow = np.flatnonzero(up[k, ref:] < 0.95 * up[k, ref])
+        probe[k] = min(ref + (slow[0] if slow.size else x.size - ref) - 1, last)
+        if probe[k] < ref:
+            continue
+        rest = up[k] < up[k, probe[k]] / 3.0
+        j = x.size
         while j > 0 and rest[j - 1]:
             j -= 1
-        if j < cols.size:
-            bore[k] = cols[j] - 0.5 * (cols[1] - cols[0])
-    end = t.size
-    lag = round(0.5 / interval)
-    for k in range(hit + 1, t.size):
-        spill = k >= lag and abs(u_in[k] / u_in[k - lag] - 1.0) > 0.04
-        if spill or (not np.isnan(bore[k]) and bore[k] <= 33.0):
+        if j < x.size:
+            bore[k] = x[j] - 0.5 * (x[1] - x[0])
+    end = n
+    for k in range(hit + 1, n):
+        if probe[k] < ref or (not np.isnan(bore[k]) and bore[k] <= zone_x0 + 3.0):
             end = k
             break
     start = hit + (end - hit) // 2
     if end - start < 4:
         raise RuntimeError(f"the steady window is too short: {t[start]:g} … {t[end - 1]:g} s")
-    win = slice(start, end)
+    win = np.arange(start, end)
     # interval k's force is the mean over (t[k-1], t[k]]: the window's impulse / duration
     f_mean = float(fx[start + 1 : end].mean())
+    h = float(np.mean(hp[win, probe[win]]))
+    u = float(np.mean(up[win, probe[win]]))
     ok = ~np.isnan(bore[win])
-    u0 = float(u_in[win].mean())
-    front = float(np.mean(bore[win][ok])) if ok.any() else wall_x
-    delay = (front - 28.0) / u0
-    h = float(np.interp(t[win] - delay, t, h_in).mean())
-    u = float(np.interp(t[win] - delay, t, u_in).mean())
-    dep = []
-    for k in range(start, end):
-        if not np.isnan(bore[k]):
-            dep.extend(rec[k][4][cols >= bore[k]].tolist())
+    dep = [hp[k, x >= bore[k]] for k in win if not np.isnan(bore[k])]
     c = -float(np.polyfit(t[win][ok], bore[win][ok], 1)[0]) if ok.sum() >= 3 else float("nan")
     return {
         "t_contact": float(t[hit]), "window": [float(t[start]), float(t[end - 1])],
-        "delay": delay, "h": h, "u": u, "froude": u / math.sqrt(9.81 * h), "force": f_mean,
+        "probe_x": [float(x[probe[win].min()]), float(x[probe[win].max()])],
+        "h": h, "u": u, "froude": u / math.sqrt(9.81 * h), "force": f_mean,
         "alpha": f_mean / (DRY_BULK * u**2 * h * width),
-        "h2": float(np.mean(dep)) if dep else float("nan"), "c": c,
+        "h2": float(np.mean(np.concatenate(dep))) if dep else float("nan"), "c": c,
         "series": {**series, "bore": [None if np.isnan(b) else float(b) for b in bore]},
     }  # fmt: skip

@@ -62,20 +62,53 @@ def test_bad_arguments_are_refused():
 
 @pytest.fixture(scope="module")
 def impact():
-    """A stream at Fr ≈ 2.4 against a DEM wall 21 m into the zone (0.4 m grains)."""
-    coupled, width = wall_channel(14.0, 1.5, wall_x=50.0, grain_diameter=0.4, stiffness=3.0)
-    return coupled, measure_impact(coupled, 11.5, width), width
+    """A stream at Fr ≈ 2.15 against a DEM wall 21 m into the zone (0.4 m grains, the
+    zone's default contact law)."""
+    coupled, width = wall_channel(14.0, 1.5, wall_x=50.0, grain_diameter=0.4)
+    return coupled, measure_impact(coupled, 10.5, width), width
 
 
 def test_wall_force_after_the_jump_is_the_momentum_balance(impact):
     """The wall's mean force over the steady window against ``reflected_jump`` (K = 1)
-    for the stream measured just upstream of the zone: within 0.8–1.25 (seen: 1.13, Fr 2.40)."""
+    for the stream measured on the level bed upstream of the disturbance: within
+    0.8–1.25 (seen: 0.88 at Fr 2.15, h 0.99 m, u 6.71 m/s, 185.6 kN against 210.5)."""
     coupled, m, width = impact
-    assert 1.8 < m["froude"] < 2.8
+    assert 1.8 < m["froude"] < 2.5
     jump = reflected_jump(m["h"], m["u"], earth_pressure=1.0, density=DRY_BULK)
     ratio = m["force"] / (jump.force_per_width * width)
     assert 0.8 <= ratio <= 1.25, (ratio, m["window"])
-    # α = F / (ρ u² h w): the prediction is 1.42 here (seen: 1.59); the band 1.5–5 of
-    # debris flows starts at Fr ≈ 2
+    # α = F / (ρ u² h w): the prediction is 1.48 here (seen: 1.30)
     assert 1.2 <= m["alpha"] <= 1.9
     assert abs(m["imbalance"]) <= 1e-9 * coupled.mass_balance()["inflow"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="a slower stream (Coulomb 1°, Fr 1.46, h 1.23 m, u 5.08 m/s) is not steady on the "
+    "level bed and its grains jam in a pile thinning towards the wall: 97.8 kN against "
+    "180.3 kN predicted (ratio 0.54), α 0.98 (predicted 1.80); the continuum's deposit then "
+    "stands against the pile, whose thrust the coupling does not pass to the grains",
+)
+def test_slower_stream_against_the_wall_is_the_momentum_balance():
+    """As above for a slower stream (16 m³/s on a level bed, Coulomb 1°)."""
+    coupled, width = wall_channel(16.0, 0.0, wall_x=50.0, grain_diameter=0.4, friction_angle=1.0)
+    m = measure_impact(coupled, 10.0, width)
+    assert m["froude"] < 1.6
+    jump = reflected_jump(m["h"], m["u"], earth_pressure=1.0, density=DRY_BULK)
+    assert 0.8 <= m["force"] / (jump.force_per_width * width) <= 1.25
+
+
+def test_default_stiffness_is_made_for_the_stream_behind_the_front():
+    """The zone wakes on the front's tip, which carries no velocity: the default
+    stiffness is made for the fastest continuum anywhere then (5.8 m/s here; it was the
+    floor, 5 m/s, when the zone and its margin, which held 0 m/s, were looked at)."""
+    coupled, _ = wall_channel(14.0, 1.5, wall_x=50.0, grain_diameter=0.4)
+    zone = coupled.zones[0]
+    speeds = []
+    coupled.run_until(2.5, output_interval=0.05, callback=lambda m: speeds.append(
+        zone.arriving_speed()) if not zone.awake else None, stop_at_rest=False)  # fmt: skip
+    assert zone.awake and zone.material is not None
+    mass = zone.grain_density * math.pi / 6.0 * 0.4**3
+    # the speed the stiffness holds: k_n = m (v / 0.1 r)²
+    v = 0.02 * math.sqrt(zone.material.normal_stiffness / mass)
+    assert v > 5.5 and v >= max(speeds)
