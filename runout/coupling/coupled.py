@@ -8,7 +8,7 @@ drive it as they drive the continuum alone.
 
 Time. While every zone sleeps, the continuum takes exactly the steps of a run without
 the zones, as many compiled steps per call as cannot bring material to a zone's margin
-(material spreads by at most the driver's halo a step; see
+(material spreads by at most the stencil's reach a step; see
 :meth:`CoupledFlow._dormant_steps`), one per call near a zone, the margins looked at
 between calls. Once a zone is awake, every continuum step is an exchange: the
 capture, the births, the zone's DEM run to the continuum's time at its own critical

@@ -1,0 +1,142 @@
+"""A check dam in a DEM zone (tests/coupling/check_dam_small.toml): what it retains,
+what passes it, against the coupled ledger and the geometric storage behind it."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import runout
+from runout.coupling._insertion import bed_height
+from runout.coupling.zone import carved_elevation
+from runout.depthavg._layout import PAD
+
+SCENE = Path(__file__).with_name("check_dam_small.toml")
+
+
+@pytest.fixture(scope="module")
+def dam_run(tmp_path_factory):
+    """The coupled run of the small check-dam scene: its model at the end, its result."""
+    held = {}
+    out = tmp_path_factory.mktemp("check_dam") / "coupled.nc"
+    result = runout.run(SCENE, out, callback=lambda m: held.update(model=m))
+    return held["model"], result
+
+
+def _geometry(model):
+    zr = model.zones[0]
+    dam = zr.zone.structures[0]
+    grid = model.grid
+    bed = carved_elevation(grid, zr.zone.structures, zr.zone.carve_margin).reshape(grid.shape)
+    face = float(dam.center[0] - dam.half_extents[0])
+    back = float(dam.center[0] + dam.half_extents[0])
+    crest = float(dam.center[2] + dam.half_extents[2])
+    x0, y0 = float(grid.x_of_node[0]), float(grid.y_of_node[0])
+    return face, back, crest, (bed, x0, y0, float(grid.dx), float(grid.dy))
+
+
+def _reaches(model, face: float, back: float) -> dict[str, float]:
+    """Bulk volume upstream of the dam's face, on its crest and past it (grains by centre,
+    pending and continuum by node), and what left the domain."""
+    flow, zr = model.flow, model.zones[0]
+    grid = flow.grid
+    nr, nc = grid.shape
+    x = np.asarray(grid.x_of_node)
+    cont = flow._state[0][PAD : PAD + nr, PAD : PAD + nc].ravel() * grid.dx * grid.dy
+    core = np.asarray(grid.status_at_node) == grid.BC_NODE_IS_CORE
+    stores = [
+        (x[core], cont[core]),
+        (x[zr.cells.nodes], zr.pend_v),
+        (zr.sim.positions[:, 0], zr.sim.masses / zr.bulk_density),
+    ]
+    out = {"upstream": 0.0, "crest": 0.0, "past": 0.0}
+    for px, vol in stores:
+        out["upstream"] += float(vol[px < face].sum())
+        out["crest"] += float(vol[(px >= face) & (px < back)].sum())
+        out["past"] += float(vol[px >= back].sum())
+    balance = model.mass_balance()
+    out["past"] += balance["outflow"] + balance["zone_outflow"]
+    return out
+
+
+def _surface_angle(model, face: float, bed) -> float:
+    """Angle (degrees) of a line fitted to the tops of the grains in 1 m bins along the
+    channel, upstream of the face."""
+    sim = model.zones[0].sim
+    p, r = sim.positions, sim.radii
+    m = (np.abs(p[:, 1]) < 3.0) & (p[:, 0] < face - 1.0)
+    xs, tops = [], []
+    for b in np.arange(math.floor(p[m, 0].min()), face - 1.0):
+        k = m & (p[:, 0] >= b) & (p[:, 0] < b + 1.0)
+        if k.any():
+            xs.append(b + 0.5)
+            tops.append(float((p[k, 2] + r[k]).max()))
+    slope = np.polyfit(xs, tops, 1)[0]
+    return math.degrees(math.atan(-slope))
+
+
+def _storage(face: float, crest: float, bed, angle: float, x_min: float = 0.0) -> float:
+    """Volume between the bed, the dam's face and a plane through the crest's upstream
+    edge rising upstream at ``angle`` (a 5 cm lattice over the terrain's width)."""
+    h = 0.05
+    X, Y = np.meshgrid(np.arange(x_min + h / 2, face, h), np.arange(-10.0 + h / 2, 10.0, h))
+    surface = crest + (face - X) * math.tan(math.radians(angle))
+    return float(np.clip(surface - bed_height(*bed, X, Y), 0.0, None).sum() * h * h)
+
+
+def test_overflow_is_inflow_minus_retained_to_the_ledger(dam_run):
+    """What passed the dam (past its downstream face or out of the domain) equals the
+    inflow less what is upstream of its face and on its crest; the coupled balance and
+    the zone's ledger close."""
+    model, _ = dam_run
+    face, back, _, _ = _geometry(model)
+    v = _reaches(model, face, back)
+    b = model.mass_balance()
+    zr = model.zones[0]
+    assert b["inflow"] == pytest.approx(120.0, rel=1e-9)
+    assert abs(b["imbalance"]) < 1e-9 * b["inflow"]
+    assert v["past"] > 5.0 and v["upstream"] > 50.0  # the dam held some and spilled some
+    assert v["past"] == pytest.approx(b["inflow"] - v["upstream"] - v["crest"], abs=1e-9)
+    held = zr.ledger.captured - zr.ledger.released - zr.ledger.outflow
+    assert held == pytest.approx(zr.particle_volume() + zr.pending_volume(), rel=1e-12)
+
+
+def test_dam_holds_the_grains(dam_run):
+    """At the end the grains behind the dam lean on it at rest (the last few born still
+    roll onto the deposit), and the dam takes a downslope force."""
+    model, result = dam_run
+    face, _, _, _ = _geometry(model)
+    sim = model.zones[0].sim
+    x = sim.positions[:, 0]
+    speed = np.sqrt((sim.velocities**2).sum(axis=1))
+    near = (x > face - 12.0) & (x < face)
+    assert near.sum() > 100 and np.quantile(speed[near], 0.9) < 0.05
+    fx = result["structure__force"].isel(structure=0).sel(axis="x").values
+    assert fx[-1] > 1e5  # N
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the grains' deposit surface is at or above the bed's 15° (15.2° here, 18.8° in "
+    "check_dam_coupled.toml): the storage behind the dam at that angle is unbounded",
+)
+def test_retention_within_15_percent_of_the_geometric_storage(dam_run):
+    """The volume retained upstream of the dam within 15 % of the geometric storage
+    behind it at the deposit's surface angle.
+
+    Measured: the surface of the grains' deposit (contact friction 0.1, the Voellmy
+    coefficient) lies at 15.2° on the 15° bed, a carpet about one grain deep held by the
+    dam; a plane through the crest at that angle never meets the bed, so the "storage"
+    (781 m³ to the top of the terrain) is not a wedge, against 92 m³ retained. The full
+    scene (benchmarks/coupling_check_dam.py) tells the same: 18.8°, 598.6 of 600 m³
+    retained. The continuum alone deposits at 4.6° (its Coulomb angle).
+    """
+    model, _ = dam_run
+    face, back, crest, bed = _geometry(model)
+    angle = _surface_angle(model, face, bed)
+    retained = _reaches(model, face, back)["upstream"]
+    storage = _storage(face, crest, bed, angle)
+    assert retained == pytest.approx(storage, rel=0.15), (angle, retained, storage)
