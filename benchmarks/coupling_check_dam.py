@@ -47,6 +47,7 @@ import argparse
 import json
 import math
 import platform
+import re
 import sys
 import tempfile
 import time
@@ -280,12 +281,7 @@ def dormant_ratio(repeats: int, end_time: float) -> dict:
     scenes = {}
     for name, poly in DORMANT_ZONES.items():
         scenes[name] = tmp / f"dormant_{len(scenes)}.toml"
-        scenes[name].write_text(
-            head.replace(
-                "polygon = [[185.0, -20.0], [212.0, -20.0], [212.0, 20.0], [185.0, 20.0]]",
-                f"polygon = {poly}",
-            )
-        )
+        scenes[name].write_text(re.sub(r"(?m)^polygon = .*$", f"polygon = {poly}", head))
     batched = CoupledFlow._dormant_steps
     calls = [0]
 

@@ -120,19 +120,17 @@ def test_dam_holds_the_grains(dam_run):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the grains' deposit surface is at or above the bed's 15° (15.2° here, 18.8° in "
-    "check_dam_coupled.toml): the storage behind the dam at that angle is unbounded",
+    reason="the 0.8 m grains rest as a carpet about one grain deep, its surface at 15.2° on "
+    "the 15° bed: a plane at that angle through the crest never meets the bed",
 )
 def test_retention_within_15_percent_of_the_geometric_storage(dam_run):
     """The volume retained upstream of the dam within 15 % of the geometric storage
     behind it at the deposit's surface angle.
 
-    Measured: the surface of the grains' deposit (contact friction 0.1, the Voellmy
-    coefficient) lies at 15.2° on the 15° bed, a carpet about one grain deep held by the
-    dam; a plane through the crest at that angle never meets the bed, so the "storage"
-    (781 m³ to the top of the terrain) is not a wedge, against 92 m³ retained. The full
-    scene (benchmarks/coupling_check_dam.py) tells the same: 18.8°, 598.6 of 600 m³
-    retained. The continuum alone deposits at 4.6° (its Coulomb angle).
+    Measured here: 92 m³ retained against 781 m³ of "storage" (to the terrain's top: the
+    plane at 15.2° never meets the bed). In check_dam_coupled.toml (0.4 m grains) the
+    deposit is a wedge at 9.8°, but its storage (835 m³) exceeds the 600 m³ of inflow,
+    so that the basin does not fill (benchmarks/coupling_check_dam.py).
     """
     model, _ = dam_run
     face, back, crest, bed = _geometry(model)
