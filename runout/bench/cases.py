@@ -590,6 +590,7 @@ def hertz_impact_trial(steps_per_contact: int, restitution: float = 1.0, v0: flo
         dmax = (15.0 * m * v0**2 / (16.0 * estar * math.sqrt(DEM_R))) ** 0.4
         tc = 2.0 * dmax / v0 * integral
         state["tc_exact"] = tc if restitution == 1.0 else math.nan
+        state["tc_elastic"] = tc
         state["critical"] = sim.critical_time_step()
         sim.dt = tc / steps_per_contact
         return state
@@ -672,6 +673,11 @@ def _linear_wall(quick: bool) -> Iterator[Trial]:
     fractions = (0.01, 0.03, 0.1, 0.3) if quick else (0.003, 0.01, 0.03, 0.1, 0.3, 0.9)
     for f in fractions:
         yield linear_impact_trial(f)
+    if shutil.which("lmp") is not None:  # the peer at the same dt/dt_c ladder
+        from runout.bench.peers import lammps_linear_impact_trial
+
+        for f in fractions:
+            yield lammps_linear_impact_trial(f)
 
 
 def _linear_pair(quick: bool) -> Iterator[Trial]:
@@ -681,8 +687,14 @@ def _linear_pair(quick: bool) -> Iterator[Trial]:
 
 def _hertz(restitution: float) -> Callable[[bool], Iterator[Trial]]:
     def ladder(quick: bool) -> Iterator[Trial]:
-        for n in (20, 50, 100, 300, 1000):
+        ladder = (20, 50, 100, 300, 1000)
+        for n in ladder:
             yield hertz_impact_trial(n, restitution)
+        if shutil.which("liggghts") is not None:
+            from runout.bench.peers import liggghts_hertz_impact_trial
+
+            for n in ladder:
+                yield liggghts_hertz_impact_trial(n, restitution)
 
     return ladder
 
@@ -716,7 +728,8 @@ def absent_peers() -> list[dict]:
     if shutil.which("lmp") is None:
         rows.append({"method": "dem", "code": "LAMMPS", "case": "impact-linear-wall",
                      "note": "not installed (no lmp on PATH)"})  # fmt: skip
-    if shutil.which("liggghts") is None and shutil.which("lmp_auto") is None:
-        rows.append({"method": "dem", "code": "LIGGGHTS", "case": "impact-linear-wall",
-                     "note": "not installed (no liggghts on PATH)"})  # fmt: skip
+    if shutil.which("liggghts") is None:
+        for case in ("impact-hertz-elastic", "impact-hertz-damped"):
+            rows.append({"method": "dem", "code": "LIGGGHTS", "case": case,
+                         "note": "not installed (no liggghts on PATH)"})  # fmt: skip
     return rows

@@ -292,9 +292,13 @@ def convergence_chart(ds, path: str | Path) -> list[Path]:
 
 
 def dem_dt_chart(ds, path: str | Path) -> list[Path]:
-    """The DEM's error in restitution and contact time against dt / critical dt."""
+    """The DEM's error in restitution and contact time against dt / critical dt.
+
+    One line per case for ours; a peer's runs of a case (LAMMPS, LIGGGHTS) in the same
+    colour with crosses and a thin line, labelled with the peer's name.
+    """
     frame = ds.to_dataframe()
-    frame = frame[(frame["method"] == "dem") & (frame["code"] == "runout")]
+    frame = frame[(frame["method"] == "dem") & (frame["status"] != "absent")]
     if frame.empty:
         return []
     fig, axes = _figure(2)
@@ -304,12 +308,15 @@ def dem_dt_chart(ds, path: str | Path) -> list[Path]:
     colours = {c: f"C{i % 10}" for i, c in enumerate(names)}
     for ax, name in zip(axes, ("restitution_error", "contact_time_error"), strict=True):
         shown: set[str] = set()
-        for case, group in frame.groupby("case"):
+        for (case, code), group in frame.groupby(["case", "code"]):
             group = group.sort_values("dt_over_critical")
             ok = group[group["status"] == "stable"]
+            ours = code == "runout"
             if ok[name].notna().any():
-                ax.loglog(ok["dt_over_critical"], ok[name].clip(lower=1e-16), styles[case],
-                          ms=4, label=case, mfc="none", color=colours[case])  # fmt: skip
+                ax.loglog(ok["dt_over_critical"], ok[name].clip(lower=1e-16),
+                          styles[case] if ours else "x-", ms=4 if ours else 6,
+                          lw=1.5 if ours else 0.8, label=case if ours else f"{case} ({code})",
+                          mfc="none", color=colours[case])  # fmt: skip
             for status, (marker, colour) in _STATUS_MARKERS.items():
                 bad = group[group["status"] == status]
                 if not len(bad):

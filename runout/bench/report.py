@@ -85,14 +85,16 @@ def summarise_case(rows: Sequence[dict]) -> list[str]:
             f"{cheap['setting']} ({name} {_fmt(cheap['error'])}, {_fmt(cheap['updates'])} "
             f"updates, {_fmt(cheap['wall_time_best'])} s)."
         )
-    for status in ("detected-unstable", "silently-wrong"):
+    for status in ("detected-unstable", "silently-wrong", "failed"):
         bad = [r for r in done if r["status"] == status]
         if bad:
             where = "; ".join(f"{r['code']} order {r['order']} {r['setting']}" for r in bad)
             verb = (
                 "stopped with an error"
                 if status == "detected-unstable"
-                else ("finished but broke a checked property (silently wrong)")
+                else "did not run (the peer failed)"
+                if status == "failed"
+                else "finished but broke a checked property (silently wrong)"
             )
             lines.append(f"{len(bad)} run(s) {verb}: {where}.")
     absent = [r for r in rows if r.get("status") == "absent"]

@@ -19,7 +19,7 @@ from runout.bench.cases import CASES, Trial, absent_peers, case_names
 
 __all__ = ["COLUMNS", "ERROR_COLUMNS", "STATUSES", "machine_attributes", "run_bench", "run_trial"]
 
-STATUSES = ("stable", "detected-unstable", "silently-wrong")
+STATUSES = ("stable", "detected-unstable", "silently-wrong", "failed")
 ERROR_COLUMNS = (
     "l1_thickness",
     "front_position_error",
@@ -66,10 +66,11 @@ COLUMNS = (
 
 
 def _instability_errors() -> tuple[type[BaseException], ...]:
+    from runout.bench.peers import PeerInstability
     from runout.dem import InstabilityError as DemInstability
     from runout.depthavg import InstabilityError as FlowInstability
 
-    return FlowInstability, DemInstability
+    return FlowInstability, DemInstability, PeerInstability
 
 
 def run_trial(trial: Trial, repeat: int = 3) -> dict[str, Any]:
@@ -80,7 +81,9 @@ def run_trial(trial: Trial, repeat: int = 3) -> dict[str, Any]:
     untraced runs, each from a fresh setup, give the wall times (best and median). A
     run that raises an instability error is ``detected-unstable`` (its wall time is the
     time to the detection, traced); one that finishes but breaks a checkable property
-    is ``silently-wrong``.
+    is ``silently-wrong``. A peer that did not run (:class:`~runout.bench.peers.PeerFailure`:
+    missing, a deck it rejects, no loop time) is ``failed``, with the reason as the note.
+    A peer's wall times are its own loop times (``state["loop_time"]``, from its log).
 
     Parameters
     ----------
@@ -94,6 +97,8 @@ def run_trial(trial: Trial, repeat: int = 3) -> dict[str, Any]:
     dict
         One row of the table (see :data:`COLUMNS`).
     """
+    from runout.bench.peers import PeerFailure
+
     unstable = _instability_errors()
     row: dict[str, Any] = {c: math.nan for c in COLUMNS}
     row.update(method=trial.method, code=trial.code, case=trial.case, order=trial.order,
@@ -110,6 +115,9 @@ def run_trial(trial: Trial, repeat: int = 3) -> dict[str, Any]:
                    wall_time_best=wall, wall_time_median=wall, repeats=1)  # fmt: skip
         steps = getattr(exc, "step", None)
         row["steps"] = steps if steps is not None else math.nan
+        return row
+    except PeerFailure as exc:
+        row.update(status="failed", note=str(exc)[:300], repeats=0)
         return row
     finally:
         row["peak_memory_bytes"] = tracemalloc.get_traced_memory()[1]
@@ -130,8 +138,14 @@ def run_trial(trial: Trial, repeat: int = 3) -> dict[str, Any]:
         if "steps" in state:
             fresh["replay"] = state["steps"]  # a DEM impact: the same steps in one call
         start = time.perf_counter()
-        trial.execute(fresh)
-        times.append(time.perf_counter() - start)
+        try:
+            trial.execute(fresh)
+        except PeerFailure as exc:  # a peer that ran once and then failed: no timing
+            row["note"] = "; ".join(filter(None, [row["note"], f"repeat failed: {exc}"]))
+            break
+        times.append(fresh.get("loop_time", time.perf_counter() - start))
+    if not times:
+        return row
     row.update(wall_time_best=min(times), wall_time_median=statistics.median(times),
                repeats=len(times))  # fmt: skip
     return row
