@@ -36,9 +36,10 @@ def test_sentences_follow_the_numbers():
 
 
 def test_a_case_without_a_stable_run_says_so():
-    assert summarise_case([_row("runout", 1, "n=50", math.nan, 1e3, 0.1, "silently-wrong")])[
-        0
-    ] == "No run of this case finished stable."
+    assert (
+        summarise_case([_row("runout", 1, "n=50", math.nan, 1e3, 0.1, "silently-wrong")])[0]
+        == "No run of this case finished stable."
+    )
 
 
 def test_report_page_has_the_machine_and_the_tables(tmp_path):
