@@ -489,10 +489,16 @@ class ZoneRun:
     def raise_bed(self) -> None:
         """Let the continuum flow against the zone's pile: its bed in the zone is the
         terrain plus the grains' (and the pending material's) thickness, vertical."""
-        offset = self.thickness / self.base_cth
+        # (a cell's pending remainder can end a hair below zero by round-off)
+        offset = np.maximum(self.thickness, 0.0) / self.base_cth
         if self._offset is not None and np.array_equal(offset, self._offset):
             return
-        self.flow.set_bed_offset(self.cells.nodes, offset)
+        # a cell that holds continuum material now (handed there by a neighbouring zone's
+        # release) keeps its bed until the next capture has emptied it
+        empty = self.flow._state[0][self.rows, self.cols] <= 0.0
+        if not np.all(empty):
+            offset = np.where(empty, offset, self._offset if self._offset is not None else 0.0)
+        self.flow.set_bed_offset(self.cells.nodes[empty], offset[empty])
         self._offset = offset
 
     # -- measures ------------------------------------------------------------------------

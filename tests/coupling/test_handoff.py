@@ -210,3 +210,16 @@ def test_a_dem_blow_up_ends_the_coupled_run_as_unstable():
     coupled = CoupledFlow(coulomb_flow(grid, friction_angle=20.0), [zone])
     with pytest.raises(InstabilityError, match="the DEM of soft became unstable"):
         coupled.run_until(8.0, stop_at_rest=False)
+
+
+def test_adjacent_zones_hand_grains_to_each_other():
+    """Two zones side by side along the flow: grains leaving the first enter the second's
+    cells as continuum material and are captured there; the ledger still closes."""
+    grid = channel(slope=30.0, release=(2.0, 40.0))
+    zones = [Zone(polygon=box(60.5, 74.5), name="a"), Zone(polygon=box(74.5, 90), name="b")]
+    coupled = CoupledFlow(coulomb_flow(grid, friction_angle=20.0), zones)
+    coupled.run_until(9.0, stop_at_rest=False)
+    a, b = coupled.zones
+    assert a.ledger.released > 1.0 and b.ledger.captured > 1.0
+    bal = coupled.mass_balance()
+    assert abs(bal["imbalance"]) <= 1e-10 * bal["released"]
