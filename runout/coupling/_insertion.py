@@ -10,6 +10,7 @@ born on the surface of what the zone holds, touching nothing.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,6 +61,7 @@ def drop_slots(
     grains: tuple[cKDTree, NDArray, NDArray] | None,
     reach: float,
     rng: np.random.Generator,
+    obstacles: Sequence[tuple[float, float, float, float, float]] = (),
 ) -> NDArray[np.float64]:
     """Up to ``count`` centres (k, 3) in a cell's column, each dropped onto what is there.
 
@@ -80,6 +82,9 @@ def drop_slots(
     reach
         Horizontal distance within which an existing grain can be under a column: the
         new radius plus the largest existing one.
+    obstacles
+        Structures as ``(cx, cy, hx, hy, z_top)`` boxes: a column within a radius of one's
+        footprint drops onto its top (a grain is never born inside a check dam or a pier).
     """
     if count <= 0:
         return np.zeros((0, 3))
@@ -92,6 +97,9 @@ def drop_slots(
     gx, gy = np.meshgrid(ox + spacing * np.arange(n_x), oy + spacing * np.arange(n_y))
     gx, gy = gx.ravel(), gy.ravel()
     floor = bed_height(*bed, gx, gy) + clearance
+    for cx, cy, hx, hy, z_top in obstacles:
+        over = (np.abs(gx - cx) < hx + radius) & (np.abs(gy - cy) < hy + radius)
+        floor[over] = np.maximum(floor[over], z_top + radius * (1.0 + 2.0 * GAP))
     top = floor.copy()
     if grains is not None:
         tree, pos, rad = grains

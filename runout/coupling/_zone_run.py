@@ -57,6 +57,7 @@ from runout.coupling.zone import (
     basal_friction,
     carved_elevation,
     default_grain_material,
+    footprint,
 )
 from runout.depthavg._layout import PAD
 
@@ -93,6 +94,24 @@ class ZoneLedger:
     discarded_energy: float = 0.0
     born_energy_grains: float = 0.0
     born_energy_continuum: float = 0.0
+
+
+def _obstacle(s) -> tuple[float, float, float, float, float]:
+    """A structure as the box ``(cx, cy, hx, hy, z_top)`` no grain is born in."""
+    from runout.dem.walls import Box
+
+    cx, cy, hx, hy = footprint(s)
+    c = np.asarray(s.center, dtype=float).ravel()
+    if isinstance(s, Box):
+        he = np.asarray(s.half_extents, dtype=float)
+        top = float(c[2] + (np.abs(np.asarray(s.axes, dtype=float))[:, 2] @ he
+                            if s.axes is not None else he[2]))  # fmt: skip
+    else:  # a cylinder: its axis vertical or not, the top of its bounding box
+        axis = np.asarray(s.axis if s.axis is not None else (0.0, 0.0, 1.0), dtype=float)
+        axis = axis / np.linalg.norm(axis)
+        half = s.half_length if math.isfinite(s.half_length) else 1e6
+        top = float(c[2] + abs(axis[2]) * half + s.radius * math.sqrt(max(0.0, 1 - axis[2] ** 2)))
+    return cx, cy, hx, hy, top
 
 
 class ZoneRun:
@@ -236,6 +255,7 @@ class ZoneRun:
         self.window_slope = float(np.sqrt(2.0) * steep.max())
         self.sim = sim
         self.sim.time = self.flow.time
+        self.obstacles = [_obstacle(s) for s in self.zone.structures if footprint(s) is not None]
 
     # -- the exchange ----------------------------------------------------------------------
     def capture(self) -> None:
@@ -302,6 +322,7 @@ class ZoneRun:
                 grains,
                 (r + rmax) * (1.0 + GAP),
                 self.rng,
+                self.obstacles,
             )
             k = slots.shape[0]
             if k == 0:
