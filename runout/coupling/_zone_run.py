@@ -61,12 +61,20 @@ from runout.coupling.zone import (
 )
 from runout.depthavg._layout import PAD
 
-__all__ = ["IMPACT_SPEED_FLOOR", "ZoneLedger", "ZoneRun"]
+__all__ = ["IMPACT_SPEED_FACTOR", "IMPACT_SPEED_FLOOR", "ZoneLedger", "ZoneRun"]
 
 IMPACT_SPEED_FLOOR = 5.0
-"""Speed (m/s) the grains' default stiffness is made for at the least: the
-fastest continuum anywhere when the zone wakes (:meth:`ZoneRun.arriving_speed`), and no
-less than this (see :func:`runout.coupling.zone.default_grain_material`)."""
+"""Speed (m/s) the grains' default stiffness is made for at the least (see
+:data:`IMPACT_SPEED_FACTOR`)."""
+
+IMPACT_SPEED_FACTOR = 2.0
+"""The grains' default stiffness is made for an impact at this many times the fastest
+continuum anywhere when the zone wakes (:meth:`ZoneRun.arriving_speed`, at least
+:data:`IMPACT_SPEED_FLOOR`; see :func:`runout.coupling.zone.default_grain_material`):
+the flow is faster behind its front, and grains in a Voellmy flow have no turbulent drag
+and speed up through the zone (in the check-dam example from 5 m/s at the wake to 14 m/s
+at the dam, where the stiffness made for 5 m/s let a grain overlap the dam by more than
+the DEM's limit)."""
 
 
 @dataclass
@@ -218,7 +226,7 @@ class ZoneRun:
             float(self.sizes @ self.fractions),
             self.bulk_density,
             0.5 if mu is None else mu,
-            impact_speed=max(IMPACT_SPEED_FLOOR, self.arriving_speed()),
+            impact_speed=IMPACT_SPEED_FACTOR * max(IMPACT_SPEED_FLOOR, self.arriving_speed()),
             grain_density=self.grain_density,
         )
         self.material = mat
