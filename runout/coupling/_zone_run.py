@@ -448,31 +448,23 @@ class ZoneRun:
         pos = sim.positions
         if pos.shape[0] == 0:
             return
-        nr, nc = grid.shape
-        x0, y0 = float(grid.x_of_node[0]), float(grid.y_of_node[0])
-        ci = np.rint((pos[:, 0] - x0) / grid.dx).astype(np.int64)
-        ri = np.rint((pos[:, 1] - y0) / grid.dy).astype(np.int64)
-        on = (ci >= 0) & (ci < nc) & (ri >= 0) & (ri < nr)
-        node = np.where(on, ri * nc + ci, -1)
-        inside = np.zeros(pos.shape[0], dtype=bool)
-        inside[on] = self.cells.inside[node[on]]
-        out = np.flatnonzero(~inside)
+        nc = grid.shape[1]
+        # off the grid a centre's nearest node is clipped to the perimeter, never core
+        dest = np.asarray(grid.find_nearest_node((pos[:, 0], pos[:, 1]), mode="clip"))
+        out = np.flatnonzero(~self.cells.inside[dest])
         if out.size == 0:
             return
         ids = sim.particle_ids[out]
-        dest = node[out]
+        dest = dest[out]
         with warnings.catch_warnings():  # the coupling goes by ids, never by rows
             warnings.simplefilter("ignore", FutureWarning)
             gone = sim.remove_particles(ids)
         m = gone.masses
         vb = m / self.bulk_density
         v = gone.velocities
-        core = np.zeros(out.size, dtype=bool)
-        status = np.asarray(grid.status_at_node)
-        core[dest >= 0] = status[dest[dest >= 0]] == grid.BC_NODE_IS_CORE
+        core = np.asarray(grid.status_at_node)[dest] == grid.BC_NODE_IS_CORE
         geo = flow._geometry
-        dj = np.where(dest >= 0, dest // nc, 0) + PAD
-        di = np.where(dest >= 0, dest % nc, 0) + PAD
+        dj, di = dest // nc + PAD, dest % nc + PAD
         gx, gy = geo.gx[dj, di], geo.gy[dj, di]
         # the velocity's part tangent to the bed (normal n ∝ (−gx, −gy, 1))
         norm2 = 1.0 + gx**2 + gy**2
@@ -560,12 +552,8 @@ class ZoneRun:
         pz = self.base_gx * px + self.base_gy * py
         if self.sim is not None and self.sim.positions.shape[0]:
             pos, vel = self.sim.positions, self.sim.velocities
-            nc = grid.shape[1]
-            x0, y0 = float(grid.x_of_node[0]), float(grid.y_of_node[0])
-            node = np.rint((pos[:, 1] - y0) / grid.dy).astype(np.int64) * nc + np.rint(
-                (pos[:, 0] - x0) / grid.dx
-            ).astype(np.int64)
-            at = self.index[node]
+            # (every grain's nearest node is the zone's: release has run)
+            at = self.index[grid.find_nearest_node((pos[:, 0], pos[:, 1]), mode="clip")]
             vb = self.sim.masses / self.bulk_density
             vol += np.bincount(at, weights=vb, minlength=k)
             px += np.bincount(at, weights=vb * vel[:, 0], minlength=k)

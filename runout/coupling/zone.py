@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from runout.constants import GRAVITY
 from runout.dem.materials import LinearSpringDashpot, Material
@@ -285,18 +286,8 @@ class Zone:
             )
         nr, nc = grid.shape
         m = int(self.margin_cells)
-        grown = inside.reshape(nr, nc).copy()
-        src = inside.reshape(nr, nc)
-        for dj in range(-m, m + 1):
-            for di in range(-m, m + 1):
-                shifted = np.zeros_like(src)
-                ys = slice(max(dj, 0), nr + min(dj, 0))
-                yd = slice(max(-dj, 0), nr + min(-dj, 0))
-                xs = slice(max(di, 0), nc + min(di, 0))
-                xd = slice(max(-di, 0), nc + min(-di, 0))
-                shifted[yd, xd] = src[ys, xs]
-                grown |= shifted
-        grown = grown.ravel()
+        square = np.ones((2 * m + 1, 2 * m + 1), dtype=bool)  # Chebyshev distance ≤ m
+        grown = ndimage.binary_dilation(inside.reshape(nr, nc), structure=square).ravel()
         margin = np.flatnonzero(grown & ~inside & core)
         nodes = np.flatnonzero(inside)
         window = np.flatnonzero(grown)

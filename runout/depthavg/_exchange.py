@@ -136,18 +136,6 @@ class ExchangeMixin:
         pe = GRAVITY * v * head
         return 2.0 * float((ke + pe).sum()) * self._grid.dx * self._grid.dy
 
-    def _cells_mechanical(self, rows, cols) -> float:
-        """The mechanical energy (see ``_mechanical``) of the material at cells."""
-        V, PX, PY = self._state
-        geo = self._geometry
-        v, px, py = V[rows, cols], PX[rows, cols], PY[rows, cols]
-        gx, gy = geo.gx[rows, cols], geo.gy[rows, cols]
-        safe = np.where(v > 0.0, v, 1.0)
-        ke = np.where(v > 0.0, 0.5 * (px**2 + py**2) / safe * (1.0 + gx**2 + gy**2), 0.0)
-        z = geo.z[rows, cols] - self._zmin
-        pe = GRAVITY * v * z + 0.5 * GRAVITY * geo.c2[rows, cols] * v * v
-        return float((ke + pe).sum()) * self._grid.dx * self._grid.dy
-
     # -- public hooks --------------------------------------------------------------------
     def add_material(
         self,

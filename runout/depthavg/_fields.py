@@ -204,14 +204,20 @@ class FieldsMixin:
         """The shallow-water energy (per unit density, m⁵/s²) of the state, kinetic plus
         potential above the lowest core bed (the bound of the mechanical-energy check,
         which inflow, entrainment and exchanged material raise as they come)."""
+        rows, cols = np.nonzero((self._layout.status == CORE) & (self._state[0] > 0.0))
+        return self._cells_mechanical(rows, cols) + 1e-12
+
+    def _cells_mechanical(self, rows, cols) -> float:
+        """The mechanical energy (see :meth:`_mechanical`) of the material at cells."""
         V, PX, PY = self._state
         geo = self._geometry
-        core = self._layout.status == CORE
-        wet = core & (V > 0.0)
-        safe = np.where(wet, V, 1.0)
-        ke = np.where(wet, 0.5 * (PX**2 + PY**2) / safe * (1.0 + geo.gx**2 + geo.gy**2), 0.0)
-        pe = np.where(wet, GRAVITY * V * (geo.z - self._zmin) + 0.5 * GRAVITY * geo.c2 * V * V, 0.0)
-        return float((ke + pe).sum()) * self._grid.dx * self._grid.dy + 1e-12
+        v, px, py = V[rows, cols], PX[rows, cols], PY[rows, cols]
+        gx, gy = geo.gx[rows, cols], geo.gy[rows, cols]
+        safe = np.where(v > 0.0, v, 1.0)
+        ke = np.where(v > 0.0, 0.5 * (px**2 + py**2) / safe * (1.0 + gx**2 + gy**2), 0.0)
+        z = geo.z[rows, cols] - self._zmin
+        pe = GRAVITY * v * z + 0.5 * GRAVITY * geo.c2[rows, cols] * v * v
+        return float((ke + pe).sum()) * self._grid.dx * self._grid.dy
 
     def _write_fields(self) -> None:
         """Write thickness, velocities, speed and peak fields to the grid.

@@ -120,17 +120,18 @@ def test_dam_holds_the_grains(dam_run):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the 0.8 m grains rest as a carpet about one grain deep, its surface at 15.2° on "
-    "the 15° bed: a plane at that angle through the crest never meets the bed",
+    reason="the 0.8 m grains rest as a carpet about one grain deep, its surface at 14.8° on "
+    "the 15° bed (101 m³ retained against a 'storage' of 623 m³ to the terrain's top): the "
+    "grains, with the continuum's small friction and no turbulent drag, do not wedge "
+    "against the dam",
 )
 def test_retention_within_15_percent_of_the_geometric_storage(dam_run):
     """The volume retained upstream of the dam within 15 % of the geometric storage
     behind it at the deposit's surface angle.
 
-    Measured here: 92 m³ retained against 781 m³ of "storage" (to the terrain's top: the
-    plane at 15.2° never meets the bed). In check_dam_coupled.toml (0.4 m grains) the
-    deposit is a wedge at 9.8°, but its storage (835 m³) exceeds the 600 m³ of inflow,
-    so that the basin does not fill (benchmarks/coupling_check_dam.py).
+    Measured here: 101 m³ retained against 623 m³ of "storage" (to the terrain's top: a
+    plane at 14.8° through the crest barely meets the 15° bed). In check_dam_coupled.toml
+    (0.4 m grains) the grains also lie as a carpet (15.7°; benchmarks/coupling_check_dam.py).
     """
     model, _ = dam_run
     face, back, crest, bed = _geometry(model)

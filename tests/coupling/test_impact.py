@@ -84,9 +84,9 @@ def test_wall_force_after_the_jump_is_the_momentum_balance(impact):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="a slower stream (Coulomb 1°, Fr 1.46, h 1.23 m, u 5.08 m/s) is not steady on the "
-    "level bed and its grains jam in a pile thinning towards the wall: 97.8 kN against "
-    "180.3 kN predicted (ratio 0.54), α 0.98 (predicted 1.80); the continuum's deposit then "
+    reason="a slower stream (Coulomb 1°, Fr 1.47, h 1.22 m, u 5.09 m/s) is not steady on the "
+    "level bed and its grains jam in a pile thinning towards the wall: 133.5 kN against "
+    "180.5 kN predicted (ratio 0.74), α 1.32 (predicted 1.79); the continuum's deposit then "
     "stands against the pile, whose thrust the coupling does not pass to the grains",
 )
 def test_slower_stream_against_the_wall_is_the_momentum_balance():
