@@ -119,6 +119,31 @@ def _table(rows: Sequence[dict]) -> list[str]:
     return out
 
 
+_MAP_KEYS = (
+    ("order", "order {:g}"),
+    ("courant", "C {:.3g}"),
+    ("damping_ratio", "ζ {:g}"),
+    ("dt_over_critical", "dt/dt_c {:.3g}"),
+    ("rheology", "{}"),
+    ("bed", "{}"),
+    ("restitution", "e {:g}"),
+    ("speed", "v {:g} m/s"),
+    ("dt_over_limit", "dt/limit {:.3g}"),
+    ("dt_source", "dt from the {}"),
+)
+
+
+def _map_setting(row: dict) -> str:
+    """The setting of a stability map's row (its axes), for the list of its failures."""
+    parts = []
+    for key, fmt in _MAP_KEYS:
+        value = row.get(key)
+        if value is None or (isinstance(value, float) and math.isnan(value)):
+            continue
+        parts.append(fmt.format(value))
+    return ", ".join(parts)
+
+
 def write_report(
     ds,
     directory: str | Path,
@@ -133,8 +158,8 @@ def write_report(
         The table of :func:`runout.bench.run_bench`.
     directory : str or Path
         Where the run's charts are (the page links them relative to itself).
-    stability : (xarray.Dataset, xarray.Dataset), optional
-        The depth-averaged and DEM stability maps.
+    stability : sequence of xarray.Dataset, optional
+        The stability maps, in the order of :data:`runout.bench.stability.MAP_STEMS`.
     path : str or Path, optional
         The page; default ``directory / "benchmarks.md"``.
     """
@@ -176,7 +201,9 @@ def write_report(
             lines += [f"## {title}", "", f"![{title}]({(rel / name).as_posix()})", ""]
     if stability:
         lines += ["## Stability maps", ""]
-        for sds, stem in zip(stability, ("stability_depthavg", "stability_dem"), strict=False):
+        from runout.bench.stability import MAP_STEMS
+
+        for sds, stem in zip(stability, MAP_STEMS, strict=False):
             srows = _rows(sds)
             counts: dict[str, int] = {}
             for r in srows:
@@ -188,7 +215,7 @@ def write_report(
             )
             wrong = [r for r in srows if r["status"] == "silently-wrong"]
             for r in wrong:
-                lines.append(f"  - silently wrong: {r.get('note', '')}")
+                lines.append(f"  - silently wrong ({_map_setting(r)}): {r.get('note', '')}")
             if (directory / f"{stem}.png").exists():
                 lines += ["", f"![{stem}]({(rel / (stem + '.png')).as_posix()})", ""]
     page.write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -18,6 +18,11 @@ DEM: a sphere resting on a plane under gravity (a linear spring–dashpot contac
 released from 1.1 times its static overlap, over (dt / critical dt, damping ratio ζ).
 The exact stability limit of the central-difference scheme for the damped oscillator
 is ``dt_c = 2/ω (√(1 + ζ²) − ζ)`` with ``ω = √(k/m)``.
+
+Two more maps live in their own modules and are written here too: the depth-averaged
+release over (bed slope, rheology) with the solver's defaults
+(:mod:`runout.bench.stability_slopes`) and the DEM Hertz impact over (impact speed,
+dt / a speed-dependent limit) (:mod:`runout.bench.stability_hertz`).
 """
 
 from __future__ import annotations
@@ -33,11 +38,17 @@ from runout.bench.run import machine_attributes, run_trial, write_table
 
 __all__ = [
     "DEPTHAVG_LIMITS",
+    "MAP_STEMS",
     "dem_stability_map",
     "depthavg_stability_map",
+    "hertz_stability_map",
     "resting_sphere",
+    "slope_stability_map",
     "write_stability_maps",
 ]
+
+#: the file stems of the maps, in the order :func:`write_stability_maps` returns them
+MAP_STEMS = ("stability_depthavg", "stability_dem", "stability_slopes", "stability_hertz")
 
 #: theoretical Courant limits by order (see the module docstring)
 DEPTHAVG_LIMITS = {1: 1.0, 2: 0.5}
@@ -171,22 +182,54 @@ def _draw_dem(rows: list[dict], path: Path) -> list[Path]:
     return _save(fig, path)
 
 
+def slope_stability_map(*args: Any, **kwargs: Any) -> list[dict]:
+    """:func:`runout.bench.stability_slopes.slope_stability_map` (imported on call)."""
+    from runout.bench.stability_slopes import slope_stability_map as run
+
+    return run(*args, **kwargs)
+
+
+def hertz_stability_map(*args: Any, **kwargs: Any) -> list[dict]:
+    """:func:`runout.bench.stability_hertz.hertz_stability_map` (imported on call)."""
+    from runout.bench.stability_hertz import hertz_stability_map as run
+
+    return run(*args, **kwargs)
+
+
 def write_stability_maps(directory: str | Path, quick: bool = True):
-    """Run both maps; write their tables (CSV, netCDF) and figures (PNG, SVG).
+    """Run the four maps; write their tables (CSV, netCDF) and figures (PNG, SVG).
+
+    Parameters
+    ----------
+    directory : str or Path
+        Where the files go, named by :data:`MAP_STEMS`.
+    quick : bool
+        The coarse ladders.
 
     Returns
     -------
-    (xarray.Dataset, xarray.Dataset)
-        The depth-averaged and the DEM map, each with a ``row`` dimension.
+    tuple of xarray.Dataset
+        The depth-averaged (Courant, order), DEM (dt, damping), depth-averaged
+        (slope, rheology) and DEM Hertz (speed, dt) maps, each with a ``row`` dimension.
     """
     import pandas as pd
     import xarray as xr
 
+    from runout.bench.stability_hertz import draw_hertz_map
+    from runout.bench.stability_slopes import draw_slope_map
+
     directory = Path(directory)
     out = []
-    for name, rows, draw in (
-        ("stability_depthavg", depthavg_stability_map(quick=quick), _draw_depthavg),
-        ("stability_dem", dem_stability_map(quick=quick), _draw_dem),
+    for name, rows, draw in zip(
+        MAP_STEMS,
+        (
+            depthavg_stability_map(quick=quick),
+            dem_stability_map(quick=quick),
+            slope_stability_map(quick=quick),
+            hertz_stability_map(quick=quick),
+        ),
+        (_draw_depthavg, _draw_dem, draw_slope_map, draw_hertz_map),
+        strict=True,
     ):
         frame = pd.DataFrame(rows)
         frame["note"] = frame["note"].fillna("").astype(str)

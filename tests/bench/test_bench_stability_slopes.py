@@ -1,0 +1,69 @@
+"""The depth-averaged (bed slope, rheology) stability map, coarse.
+
+Tolerances: the mass ledger closes to 1e-9 of the release (the bench's tolerance); on a
+plane the largest speed stays within 1.05 × the characteristic bound
+``g sinθ t + 2 c₀``; the Coulomb (δ = 25°) and Chen (φ = 20°) releases on 10° come to
+rest before the end time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from runout.bench.stability_slopes import BEDS, RHEOLOGIES, T_END, slope_stability_map
+
+CLASSES = {"stable", "detected-unstable", "silently-wrong"}
+
+
+@pytest.fixture(scope="module")
+def slope_map():
+    return slope_stability_map(beds=("10°", "80°", "60°→flat"))
+
+
+def test_beds_are_continuous_and_follow_their_angles():
+    for bed in BEDS:
+        x = np.linspace(0.0, bed.map_length, 2001)
+        z = bed.elevation(x)
+        assert np.all(np.diff(z) <= 0.0)
+        drop = sum(length * math.sin(math.radians(a)) for a, length in bed.segments)
+        assert -z[-1] == pytest.approx(drop, rel=1e-12)
+        dzdx = -np.diff(z) / np.diff(x)
+        mid = 0.5 * (x[1:] + x[:-1])
+        angles = np.degrees(np.arctan(dzdx))
+        inner = np.abs(angles - bed.slope(mid)) < 1e-6
+        assert inner.mean() > 0.99  # all but the cells spanning a break
+
+
+def test_every_status_is_a_class_and_the_defaults_finish(slope_map):
+    assert len(slope_map) == 3 * len(RHEOLOGIES)
+    assert {r["status"] for r in slope_map} <= CLASSES
+    # the solver's defaults never blow up here
+    assert not [r for r in slope_map if r["status"] == "detected-unstable"]
+    for r in slope_map:
+        assert r["mass_error"] <= 1e-9, r
+        if r["plane"]:
+            assert r["plane_ratio"] <= 1.05, r
+
+
+def test_yield_criteria_stop_the_release(slope_map):
+    for name in ("Coulomb", "Chen"):
+        (row,) = [r for r in slope_map if r["rheology"] == name and r["bed"] == "10°"]
+        assert row["status"] == "stable", row
+        assert row["time_reached"] < T_END
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured (solver defaults, first order, 1 m cells along the bed): a drained tail "
+    "cell keeps accelerating in place -- Frictionless 80°: 7.95 m/s half a metre above the "
+    "release, 2.05 x the shallow-water bound 3.88 m/s (Coulomb 1.96 x, Voellmy 1.17 x; "
+    "60°→flat: 1.21 x, 1.05 x); viscous and yield films creep upslope above the highest "
+    "point the release can reach (Newtonian 80°: 1.2 cm of material 3.24 m above it; "
+    "Bagnold, Johnson, Bingham, Chen, Quadratic on 80°, Bagnold, Newtonian, Chen, "
+    "Quadratic on 60°→flat: 1.0-5.2 cm, 0.29-1.46 m above)",
+)
+def test_slope_silently_wrong_class_is_empty(slope_map):
+    assert not [r for r in slope_map if r["status"] == "silently-wrong"]
