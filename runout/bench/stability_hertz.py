@@ -260,7 +260,9 @@ def draw_hertz_map(rows: list[dict], path: str | Path) -> list[Path]:
     from runout.bench.stability import _COLOURS, _MARKERS
 
     restitutions = sorted({r["restitution"] for r in rows}, reverse=True)
-    fig, axes = _figure(len(restitutions), width=6.5, height=4.6)
+    fig, axes = _figure(len(restitutions), width=7.5, height=4.6)
+    fig.subplots_adjust(left=0.08 / len(restitutions) + 0.02, right=1.0 - 0.3 / len(restitutions),
+                        wspace=0.25)  # fmt: skip
     speeds = np.geomspace(min(r["speed"] for r in rows), max(r["speed"] for r in rows), 100)
     for ax, e in zip(axes, restitutions, strict=True):
         mine = [r for r in rows if r["restitution"] == e]
@@ -272,7 +274,7 @@ def draw_hertz_map(rows: list[dict], path: str | Path) -> list[Path]:
                            c=_COLOURS[status], label=status)  # fmt: skip
         lims = [hertz_limits(v, e) for v in speeds]
         ax.plot(speeds, [lm["dt_limit"] / lm["contact_time"] for lm in lims], "k-", lw=1.2,
-                label="derived limit 2/ω(k_max)" + (" (damped)" if e < 1 else ""))  # fmt: skip
+                label="derived limit, 2/ω(k_max)")  # fmt: skip
         ax.plot(speeds, [lm["rayleigh"] / lm["contact_time"] for lm in lims], "k--", lw=1.0,
                 label="solver's critical step (Rayleigh)")  # fmt: skip
         ax.set_xscale("log")
@@ -280,7 +282,7 @@ def draw_hertz_map(rows: list[dict], path: str | Path) -> list[Path]:
         ax.set_xlabel("impact speed (m/s)")
         ax.set_ylabel("dt / exact contact time")
         ax.set_title(f"restitution {e:g}", fontsize=9)
-        ax.legend(fontsize=7)
         ax.grid(True, which="both", alpha=0.3)
+    axes[-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     fig.suptitle("DEM Hertz impact on a plane: stability over (impact speed, dt)")
     return _save(fig, path)

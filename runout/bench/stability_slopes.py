@@ -366,7 +366,8 @@ def draw_slope_map(rows: list[dict[str, Any]], path) -> list:
 
     beds = list(dict.fromkeys(r["bed"] for r in rows))
     rheos = list(dict.fromkeys(r["rheology"] for r in rows))
-    fig, (ax,) = _figure(1, width=7.5, height=4.6)
+    fig, (ax,) = _figure(1, width=8.0, height=4.8)
+    fig.subplots_adjust(left=0.13, right=0.8, bottom=0.22)
     for status in _COLOURS:
         sel = [r for r in rows if r["status"] == status]
         if sel:
@@ -380,7 +381,7 @@ def draw_slope_map(rows: list[dict[str, Any]], path) -> list:
     ax.set_xlim(-0.6, len(beds) - 0.4)
     ax.set_ylim(-0.6, len(rheos) - 0.4)
     ax.set_xlabel("bed (plane angle, or slope breaks)")
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     ax.grid(True, alpha=0.3)
     fig.suptitle("depth-averaged release, solver defaults: stability over (bed, rheology)")
     return _save(fig, path)

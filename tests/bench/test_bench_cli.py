@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from runout.bench.stability import MAP_STEMS
 from runout.cli import build_parser, main
 
 
@@ -29,7 +30,10 @@ def test_bench_writes_charts_and_stability_maps(tmp_path):
     assert code == 0
     names = {p.name for p in tmp_path.iterdir()}
     for stem in ("work_precision_lake-at-rest", "work_precision_impact-linear-wall", "dem_dt",
-                 "stability_depthavg", "stability_dem"):  # fmt: skip
+                 *MAP_STEMS):  # fmt: skip
         assert {f"{stem}.png", f"{stem}.svg"} <= names
-    for stem in ("bench", "stability_depthavg", "stability_dem"):
+    for stem in ("bench", *MAP_STEMS):
         assert {f"{stem}.csv", f"{stem}.nc"} <= names
+    page = (tmp_path / "benchmarks.md").read_text(encoding="utf-8")
+    for stem in MAP_STEMS:  # every map has its line and its figure in the report
+        assert f"- {stem}: " in page and f"![{stem}]({stem}.png)" in page
