@@ -36,9 +36,9 @@ free fall
     the edge's start), exactly the bound here for the rear edge; a rheology's resistance
     only lowers it.
 reach
-    no cell whose lower face lies above ``z_r + 2 h₀ cos θ_r`` (where the bound above is
-    0: the highest point a frictionless release's rear edge climbs to) ever holds the
-    arrival threshold's thickness (1 cm) — the cells the peak maps cover.
+    no cell whose lower face lies at or above ``z_r + 2 h₀ cos θ_r`` (to 1 µm; where the
+    bound above is 0: the highest point a frictionless release's rear edge climbs to)
+    ever holds the arrival threshold's thickness (1 cm) — the cells the peak maps cover.
 plane bound (planes only)
     the largest speed on the bed at time t (sampled every 0.1 s where the thickness is
     at least the arrival threshold) is at most ``1.05 (g sin θ t + 2 √(g h₀ cos θ))``:
@@ -283,7 +283,10 @@ def classify_slope_run(name: str, rheology, bed: SlopeBed) -> dict[str, Any]:
     bound = np.sqrt(2.0 * GRAVITY * np.clip(z_head - z_low, 0.0, None))
     allowed = (1.0 + SPEED_TOLERANCE) * bound
     reached = grid.at_node["flow__thickness_max"][core] >= arrival
-    ratio = np.divide(peak[core], allowed, out=np.zeros_like(bound), where=allowed > 0.0)
+    # at or above the reachable height (to 1 µm: a cell face can sit on it exactly)
+    above = reached & (z_low > z_head - 1e-6)
+    below = ~above & (allowed > 0.0)
+    ratio = np.divide(peak[core], allowed, out=np.zeros_like(bound), where=below)
     k = int(np.argmax(ratio))
     free_fall = np.sqrt(2.0 * GRAVITY * np.clip(z_top - z_low, 0.0, None))
     ff_ratio = np.divide(peak[core], free_fall, out=np.zeros_like(bound), where=free_fall > 0.0)
@@ -296,13 +299,13 @@ def classify_slope_run(name: str, rheology, bed: SlopeBed) -> dict[str, Any]:
             f"{ratio[k]:.3g} × the bound {allowed[k]:.3g} m/s (1.05 × free fall from "
             f"z_r + 2 h0 cos θ)"
         )
-    above = reached & (z_low > z_head)
-    row["rise_above_reach"] = float(np.max(z_low[above] - z_head)) if above.any() else 0.0
+    rise = float(max(np.max(z_low[above] - z_head), 0.0)) if above.any() else 0.0
+    row["rise_above_reach"] = rise
     if above.any():
         j = int(np.argmax(np.where(above, z_low, -np.inf)))
         bad.append(
             f"{grid.at_node['flow__thickness_max'][core][j]:.3g} m of material at "
-            f"x = {grid.x_of_node[core][j]:.4g} m, {row['rise_above_reach']:.3g} m above the "
+            f"x = {grid.x_of_node[core][j]:.4g} m, its lower face {rise:.3g} m above the "
             f"highest point the release can reach (z_r + 2 h0 cos θ)"
         )
     if bed.is_plane:

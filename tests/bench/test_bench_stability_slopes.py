@@ -63,7 +63,8 @@ def test_yield_criteria_stop_the_release(slope_map):
     "60°→flat: 1.21 x, 1.05 x); viscous and yield films creep upslope above the highest "
     "point the release can reach (Newtonian 80°: 1.2 cm of material 3.24 m above it; "
     "Bagnold, Johnson, Bingham, Chen, Quadratic on 80°, Bagnold, Newtonian, Chen, "
-    "Quadratic on 60°→flat: 1.0-5.2 cm, 0.29-1.46 m above)",
+    "Quadratic on 60°→flat: 1.0-5.2 cm, 0.29-1.46 m above); both shrink with the cells "
+    "(80°, 0.5 and 0.25 m cells: 1.57 x and 1.15 x; Newtonian 1.28 m and 0.54 m above)",
 )
 def test_slope_silently_wrong_class_is_empty(slope_map):
     assert not [r for r in slope_map if r["status"] == "silently-wrong"]
