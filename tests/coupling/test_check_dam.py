@@ -15,6 +15,8 @@ from runout.coupling.zone import carved_elevation
 from runout.depthavg._layout import PAD
 
 SCENE = Path(__file__).with_name("check_dam_small.toml")
+HALF_CHANNEL = 3.0
+"""Half the channel's width (m) in check_dam_small.toml: the surface fit's strip."""
 
 
 @pytest.fixture(scope="module")
@@ -62,29 +64,61 @@ def _reaches(model, face: float, back: float) -> dict[str, float]:
     return out
 
 
-def _surface_angle(model, face: float, bed) -> float:
-    """Angle (degrees) of a line fitted to the tops of the grains in 1 m bins along the
-    channel, upstream of the face."""
-    sim = model.zones[0].sim
-    p, r = sim.positions, sim.radii
-    m = (np.abs(p[:, 1]) < 3.0) & (p[:, 0] < face - 1.0)
-    xs, tops = [], []
-    for b in np.arange(math.floor(p[m, 0].min()), face - 1.0):
-        k = m & (p[:, 0] >= b) & (p[:, 0] < b + 1.0)
-        if k.any():
-            xs.append(b + 0.5)
-            tops.append(float((p[k, 2] + r[k]).max()))
-    slope = np.polyfit(xs, tops, 1)[0]
-    return math.degrees(math.atan(-slope))
+def _surface_angle(model, face: float, bed, half_width: float) -> dict:
+    """The deposit's surface angle over its wedge: a plane ``z = a + b x + c y`` fitted to
+    the top of the highest grain in each 1 m × 1 m cell of the channel (``|y| <
+    half_width``), over the rows of cells from the one against the dam's face upstream as
+    long as the row's median depth (top less the bed at the cell's centre) is at least two
+    grain diameters. Returns the angle ``atan(−b)`` (degrees, positive rising upstream),
+    the fit's RMS (m), the x range of the rows' centres, the number of rows and of cells.
+
+    (The highest grain of each 1 m row across the whole channel, fitted by a line, gave
+    angles that scattered by ±3.5° between birth seeds in check_dam_small.toml: one grain
+    perched on the surface sets a row's top. The cells give six points a row.)"""
+    zr = model.zones[0]
+    p, r = zr.sim.positions, zr.sim.radii
+    d = float(np.max(zr.sizes))
+    xs, ys, tops = [], [], []
+    b = face - 1.0
+    rows = 0
+    while True:
+        row = []
+        for y0 in np.arange(-half_width, half_width, 1.0):
+            k = (p[:, 0] >= b) & (p[:, 0] < b + 1.0) & (p[:, 1] >= y0) & (p[:, 1] < y0 + 1.0)
+            if k.any():
+                top = float((p[k, 2] + r[k]).max())
+                row.append(
+                    (b + 0.5, y0 + 0.5, top, top - float(bed_height(*bed, b + 0.5, y0 + 0.5)))
+                )
+        if not row or np.median([c[3] for c in row]) < 2.0 * d:
+            break
+        for c in row:
+            xs.append(c[0])
+            ys.append(c[1])
+            tops.append(c[2])
+        rows += 1
+        b -= 1.0
+    if rows < 3:
+        nan = math.nan
+        return {"angle": nan, "rms": nan, "x": (nan, nan), "rows": rows, "cells": len(xs)}
+    A = np.column_stack((np.ones(len(xs)), xs, ys))
+    coef = np.linalg.lstsq(A, np.asarray(tops), rcond=None)[0]
+    rms = float(np.sqrt(np.mean((A @ coef - np.asarray(tops)) ** 2)))
+    angle = math.degrees(math.atan(-coef[1]))
+    return {"angle": angle, "rms": rms, "x": (min(xs), max(xs)), "rows": rows, "cells": len(xs)}
 
 
-def _storage(face: float, crest: float, bed, angle: float, x_min: float = 0.0) -> float:
+def _storage(face: float, crest: float, bed, angle: float) -> tuple[float, float]:
     """Volume between the bed, the dam's face and a plane through the crest's upstream
-    edge rising upstream at ``angle`` (a 5 cm lattice over the terrain's width)."""
+    edge rising upstream at ``angle`` (below the bed's angle), up to where the plane
+    meets the bed, on a 5 cm lattice over the terrain's width; and the x where it meets
+    the bed on the channel's centreline."""
     h = 0.05
-    X, Y = np.meshgrid(np.arange(x_min + h / 2, face, h), np.arange(-10.0 + h / 2, 10.0, h))
+    X, Y = np.meshgrid(np.arange(h / 2, face, h), np.arange(-10.0 + h / 2, 10.0, h))
     surface = crest + (face - X) * math.tan(math.radians(angle))
-    return float(np.clip(surface - bed_height(*bed, X, Y), 0.0, None).sum() * h * h)
+    gap = np.clip(surface - bed_height(*bed, X, Y), 0.0, None)
+    centre = np.abs(Y[:, 0]) < h
+    return float(gap.sum() * h * h), float(X[centre][gap[centre] > 0.0].min())
 
 
 def test_overflow_is_inflow_minus_retained_to_the_ledger(dam_run):
@@ -96,7 +130,7 @@ def test_overflow_is_inflow_minus_retained_to_the_ledger(dam_run):
     v = _reaches(model, face, back)
     b = model.mass_balance()
     zr = model.zones[0]
-    assert b["inflow"] == pytest.approx(120.0, rel=1e-9)
+    assert b["inflow"] == pytest.approx(200.0, rel=1e-9)
     assert abs(b["imbalance"]) < 1e-9 * b["inflow"]
     assert v["past"] > 5.0 and v["upstream"] > 50.0  # the dam held some and spilled some
     assert v["past"] == pytest.approx(b["inflow"] - v["upstream"] - v["crest"], abs=1e-9)
@@ -129,26 +163,61 @@ def test_grains_feel_the_turbulent_drag(dam_run):
     assert abs(zr.sim.energy_balance(relative=True)) < 1e-6
 
 
+def test_the_deposit_is_a_wedge_inside_the_zone(dam_run):
+    """The storage comparison is well posed: against the dam the deposit is a wedge at
+    least two grains deep over at least 5 m (measured: 6 rows of cells, x 53.5–58.5 m),
+    its surface fitted within half a grain (RMS 0.16 m; 0.18 and 0.14 m with birth seeds
+    1 and 2: the roughness of a surface of spheres) and far flatter than the 28° bed
+    (18.9°; 19.6° and 17.6°); the storage at that angle ends in the zone, at least 5 m
+    below its upstream edge (10.6 m: x = 43.6 m), and the deposit is clear of the zone's
+    inlet: no grain within 5 m of it (the highest at x = 43.7 m) and less than 1 % of the
+    inflow pending in the whole zone (1.45 m³)."""
+    model, _ = dam_run
+    face, _, crest, bed = _geometry(model)
+    zr = model.zones[0]
+    d = float(np.max(zr.sizes))
+    fit = _surface_angle(model, face, bed, HALF_CHANNEL)
+    assert fit["rows"] >= 5
+    assert fit["rms"] < 0.5 * d
+    xs = np.arange(fit["x"][0], fit["x"][1] + 0.5, 1.0)
+    zb = bed_height(*bed, xs, np.zeros_like(xs))
+    bed_angle = math.degrees(math.atan(-np.polyfit(xs, zb, 1)[0]))
+    assert bed_angle == pytest.approx(28.0, abs=0.1)
+    assert 0.0 < fit["angle"] < bed_angle - 5.0, fit
+    zone_start = float(np.asarray(model.grid.x_of_node)[zr.cells.nodes].min())
+    _, upstream_end = _storage(face, crest, bed, fit["angle"])
+    assert upstream_end > zone_start + 5.0
+    assert zr.sim.positions[:, 0].min() > zone_start + 5.0
+    assert zr.pending_volume() < 0.01 * model.mass_balance()["inflow"]
+
+
 @pytest.mark.xfail(
     strict=True,
-    reason="the 0.8 m grains rest as a carpet about one grain deep, its surface at 14.5° on "
-    "the 15° bed (112 m³ retained against a 'storage' of 533 m³ to the terrain's top; "
-    "without the turbulent drag 14.8°, 101 against 623 m³): the grains, with the "
-    "continuum's small friction, do not wedge against the dam",
+    reason="at rest (26 s) the wedge's surface stands at 18.9° on the 28° bed (a plane "
+    "fitted to the tops of 36 cells of 1 m, 6 rows at least two grains deep, x 53.5–58.5 "
+    "m, RMS 0.16 m): 167.8 m³ retained against 199.3 m³ of storage at 18.9° through the "
+    "crest, to x = 43.6 m (−15.8 %). The dam spilled before it was full: 28.2 m³ passed "
+    "it from 8 to 21 s, grains creeping over the crest at 2–5 m/s while the pile's top at "
+    "its face stood 0.15–0.4 m below the crest (0.18 m at the end). Marginal and seed-"
+    "dependent: birth seeds 1 and 2 give 19.6°, 164.1 against 215.7 m³ (−23.9 %) and "
+    "17.6°, 185.3 against 176.4 m³ (+5.0 %); the storage grows by about 10 % per degree",
 )
 def test_retention_within_15_percent_of_the_geometric_storage(dam_run):
-    """The volume retained upstream of the dam within 15 % of the geometric storage
-    behind it at the deposit's surface angle.
+    """The volume retained upstream of the dam's face (continuum, pending and grains, as
+    bulk volume) within 15 % of the geometric storage behind it at the deposit's surface
+    angle (:func:`_surface_angle`): between the bed, the dam's face and a plane through
+    the crest's upstream edge at that angle, up to where the plane meets the bed.
 
-    Measured here: 112 m³ retained against 533 m³ of "storage" (to the terrain's top: a
-    plane at 14.5° through the crest barely meets the 15° bed; before the grains felt the
-    turbulent drag, 101 m³ against 623 m³ at 14.8°). In check_dam_coupled.toml
-    (0.4 m grains) the grains also lie as a carpet (15.5° with the drag, 15.7° without;
-    benchmarks/coupling_check_dam.py).
+    Measured: see the xfail's reason. Before (a 15° bed, a 2 m dam, 0.8 m grains, 120 m³)
+    the grains rested as a carpet one grain deep (112 m³ against 533 m³ at 14.5°, a plane
+    nearly parallel to the bed), although their deposit angle against a wall is 0–9°
+    (the zone's default grains, contact and rolling friction 0.1, in a periodic strip):
+    the surge, about a grain thick (0.8 m by Voellmy's uniform flow at its peak
+    discharge), came to rest as a jammed sheet held by the dam.
     """
     model, _ = dam_run
     face, back, crest, bed = _geometry(model)
-    angle = _surface_angle(model, face, bed)
+    fit = _surface_angle(model, face, bed, HALF_CHANNEL)
     retained = _reaches(model, face, back)["upstream"]
-    storage = _storage(face, crest, bed, angle)
-    assert retained == pytest.approx(storage, rel=0.15), (angle, retained, storage)
+    storage, _ = _storage(face, crest, bed, fit["angle"])
+    assert retained == pytest.approx(storage, rel=0.15), (fit, retained, storage)
