@@ -210,8 +210,9 @@ def test_retention_within_15_percent_of_the_geometric_storage(dam_run):
 
     Measured: see the xfail's reason. Before (a 15° bed, a 2 m dam, 0.8 m grains, 120 m³)
     the grains rested as a carpet one grain deep (112 m³ against 533 m³ at 14.5°, a plane
-    nearly parallel to the bed), although their deposit angle against a wall is 0–9°
-    (the zone's default grains, contact and rolling friction 0.1, in a periodic strip):
+    nearly parallel to the bed), although their deposit angle against a wall is at most
+    9° (the zone's default grains, contact and rolling friction 0.1, in a periodic strip
+    on beds of 0–35°: benchmarks/coupling_deposit_angle.py):
     the surge, about a grain thick (0.8 m by Voellmy's uniform flow at its peak
     discharge), came to rest as a jammed sheet held by the dam.
     """
