@@ -73,8 +73,9 @@ def _surface_angle(model, face: float, bed, half_width: float) -> dict:
     the fit's RMS (m), the x range of the rows' centres, the number of rows and of cells.
 
     (The highest grain of each 1 m row across the whole channel, fitted by a line, gave
-    angles that scattered by ±3.5° between birth seeds in check_dam_small.toml: one grain
-    perched on the surface sets a row's top. The cells give six points a row.)"""
+    12.7°, 19.6° and 18.5° with birth seeds 0, 1 and 2 in check_dam_small.toml at 18 s,
+    the cells 17.1°, 18.8° and 18.7°: one grain perched on the surface sets a row's top;
+    the cells give six points a row.)"""
     zr = model.zones[0]
     p, r = zr.sim.positions, zr.sim.radii
     d = float(np.max(zr.sizes))
@@ -197,10 +198,11 @@ def test_the_deposit_is_a_wedge_inside_the_zone(dam_run):
     "fitted to the tops of 36 cells of 1 m, 6 rows at least two grains deep, x 53.5–58.5 "
     "m, RMS 0.16 m): 167.8 m³ retained against 199.3 m³ of storage at 18.9° through the "
     "crest, to x = 43.6 m (−15.8 %). The dam spilled before it was full: 28.2 m³ passed "
-    "it from 8 to 21 s, grains creeping over the crest at 2–5 m/s while the pile's top at "
-    "its face stood 0.15–0.4 m below the crest (0.18 m at the end). Marginal and seed-"
-    "dependent: birth seeds 1 and 2 give 19.6°, 164.1 against 215.7 m³ (−23.9 %) and "
-    "17.6°, 185.3 against 176.4 m³ (+5.0 %); the storage grows by about 10 % per degree",
+    "it from 8 to 21 s, the grains near its face still moving at up to 2–5 m/s, while the "
+    "pile's top at the face stood 0.1–0.4 m below the crest (0.18 m at the end). Marginal, "
+    "and it depends on the seed of the births: seeds 1 and 2 give 19.6°, 164.1 against "
+    "215.7 m³ (−23.9 %) and 17.6°, 185.3 against 176.4 m³ (+5.0 %); the storage grows by "
+    "about 10 % per degree",
 )
 def test_retention_within_15_percent_of_the_geometric_storage(dam_run):
     """The volume retained upstream of the dam's face (continuum, pending and grains, as
