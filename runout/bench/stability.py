@@ -17,7 +17,12 @@ two edge values carry half its mass), and its linear stability limit is 1.
 DEM: a sphere resting on a plane under gravity (a linear spring–dashpot contact),
 released from 1.1 times its static overlap, over (dt / critical dt, damping ratio ζ).
 The exact stability limit of the central-difference scheme for the damped oscillator
-is ``dt_c = 2/ω (√(1 + ζ²) − ζ)`` with ``ω = √(k/m)``.
+is ``dt_c = 2/ω (√(1 + ζ²) − ζ)`` with ``ω = √(k/m)``. Past it the DEM's per-contact step
+check stops the run at the contact's first step (``InstabilityError``, reason ``"contact
+past its critical step"``: the contact's own linearised oscillator, its effective mass and
+damping ratio, is past the limit), so these runs are *detected-unstable*; before that
+check, just past the limit (1.02 ×, ζ = 0.3 and 0.6) the oscillation grew 17 to 20-fold
+in 2000 steps under the global energy-growth limit and the runs were *silently-wrong*.
 """
 
 from __future__ import annotations

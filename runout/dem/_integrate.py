@@ -19,10 +19,12 @@ import numpy as np
 from numba import njit
 
 from runout.dem._layout import (
+    F_ELIM,
     NBUF,
     NONFINITE,
     NPE,
     NRU,
+    NWA,
     OK,
     OVERLAP,
     PE_AC,
@@ -53,14 +55,26 @@ from runout.dem._layout import (
     R_BX,
     R_DD,
     R_DF,
+    R_EI,
     R_EN,
+    R_EREF,
+    R_ESTEPS,
     R_ET,
+    R_EW,
+    R_EWALL,
     R_FAR,
     R_KPOS,
     R_KR,
     R_KT,
+    R_NEN,
+    R_NSTEP,
     R_PG,
     R_PGNEXT,
+    R_QMAX,
+    R_SI,
+    R_SQ,
+    R_SW,
+    R_WORST,
 )
 from runout.dem._reductions import _energy_shares
 from runout.dem.contacts import contact_law, rolling_law, rotate_spring
@@ -77,9 +91,16 @@ def _update_rows(i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, 
     of the energy sums goes to ``pe[i]`` (``PE_*`` columns), for the open-system ledger.
     ``state``, ``walls``: the particle and the wall arrays
     (:func:`runout.dem.engine.advance`).
+
+    The wall contacts get the per-contact checks of the pairs
+    (:func:`runout.dem._pairs._pair_rows`), with the particle's mass as ``m*``: the step
+    check, and the energy audit in ``wha[row]`` (``PS_*`` columns), whose last interval,
+    when the contact has opened, is ``½ F_{n−1} v_n dt`` with the normal of its last step
+    (the wall gives no overlap once apart). The chunk's first offenders and largest ratios
+    go to ``red[R_NSTEP:]``; ``fpar[F_ELIM]`` is the energy limit (0: no stop).
     """
     x, v, w, rad, mass, inertia, vol, _density, fixed, mat, image, xb, ufl, fext, pe, _order = state
-    wtype, wip, wfp, wdata, woff, wlen, wslot, wnslot, wpp, wht, whr, whn, scratch = walls
+    wtype, wip, wfp, wdata, woff, wlen, wslot, wnslot, wpp, wht, whr, whn, wha, scratch = walls
     nw = wtype.shape[0]
     nt = pbuf.shape[0]
     dt = fpar[0]
@@ -90,6 +111,8 @@ def _update_rows(i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, 
     rho_f = fpar[13]
     mu_f = fpar[14]
     olim = fpar[15]
+    elim = fpar[F_ELIM]
+    dt2 = dt * dt
     fluid = ipar[4] != 0
     external = ipar[14] != 0
     c1 = 1.0 - 0.5 * am * dt
@@ -124,6 +147,18 @@ def _update_rows(i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, 
     ax_ = 0.0
     nfar = 0
     nbad = 0
+    nstep = 0
+    s_i = -1
+    s_w = -1
+    s_q = 0.0
+    nen = 0
+    e_i = -1
+    e_w = -1
+    e_work = 0.0
+    e_ref = 0.0
+    e_steps = 0.0
+    worst = -np.inf
+    qmax = 0.0
     nbc = np.uint64(NBUF)
     # unsigned particle index (no wraparound test per array access); ``ib`` is the signed
     # first wall-history row of the particle
@@ -212,6 +247,8 @@ def _update_rows(i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, 
                         for a in range(3):
                             wht[ib + s, a] = 0.0
                             whr[ib + s, a] = 0.0
+                        for a in range(NWA):
+                            wha[ib + s, a] = 0.0
                 used |= 1 << (s - so)
                 row = ib + s
                 whn[row, 0] = nx
@@ -223,30 +260,61 @@ def _update_rows(i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, 
                 vz = v[i, 2] - ri * (w[i, 0] * ny - w[i, 1] * nx)
                 hx, hy, hz = rotate_spring(wht[row, 0], wht[row, 1], wht[row, 2], nx, ny, nz)
                 mt = mat[i]
-                cfx, cfy, cfz, cx, cy, cz, fn, afn, kt, en, et, dd, df, hx, hy, hz = contact_law(
-                    wpp[mt, wi, 0],
-                    wpp[mt, wi, 1],
-                    wpp[mt, wi, 2],
-                    wpp[mt, wi, 5],
-                    wpp[mt, wi, 9],
-                    wpp[mt, wi, 10],
-                    wpp[mt, wi, 11],
-                    wpp[mt, wi, 12],
-                    wpp[mt, wi, 13],
-                    delta,
-                    nx,
-                    ny,
-                    nz,
-                    vx,
-                    vy,
-                    vz,
-                    ri,
-                    math.sqrt(mi),
-                    hx,
-                    hy,
-                    hz,
-                    dt,
+                cfx, cfy, cfz, cx, cy, cz, fn, afn, kt, en, et, dd, df, hx, hy, hz, kst = (
+                    contact_law(
+                        wpp[mt, wi, 0],
+                        wpp[mt, wi, 1],
+                        wpp[mt, wi, 2],
+                        wpp[mt, wi, 5],
+                        wpp[mt, wi, 9],
+                        wpp[mt, wi, 10],
+                        wpp[mt, wi, 11],
+                        wpp[mt, wi, 12],
+                        wpp[mt, wi, 13],
+                        wpp[mt, wi, 14],
+                        delta,
+                        nx,
+                        ny,
+                        nz,
+                        vx,
+                        vy,
+                        vz,
+                        ri,
+                        math.sqrt(mi),
+                        hx,
+                        hy,
+                        hz,
+                        dt,
+                    )
                 )
+                # the per-contact checks (as for the pairs, m* = m_i)
+                qs = dt2 * kst / mi
+                if qs > qmax:
+                    qmax = qs
+                if qs > 1.0:
+                    if nstep == 0:
+                        s_i = np.int64(i)
+                        s_w = wi
+                        s_q = qs
+                    nstep += 1
+                if wha[row, 4] > 0.0:
+                    wk = wha[row, 2] + 0.5 * (wha[row, 1] + fn) * (wha[row, 0] - delta)
+                    er = max(wha[row, 3], en)
+                    nsteps_c = wha[row, 4] + 1.0
+                else:
+                    vn = vx * nx + vy * ny + vz * nz
+                    wk = 0.5 * fn * vn * dt
+                    er = max(0.5 * mi * vn * vn, en)
+                    dp = delta + vn * dt
+                    if dp > 0.0:
+                        dp = min(dp / delta, 1.0)
+                        wk -= en * dp * dp
+                    nsteps_c = 1.0
+                wha[row, 0] = delta
+                wha[row, 1] = fn
+                wha[row, 2] = wk
+                wha[row, 3] = er
+                wha[row, 4] = nsteps_c
                 wht[row, 0] = hx
                 wht[row, 1] = hy
                 wht[row, 2] = hz
@@ -300,10 +368,30 @@ def _update_rows(i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, 
                     code = OVERLAP
             for q in range(ns):
                 if not (used >> q) & 1:
+                    hq = ib + so + q
+                    if wha[hq, 4] > 0.0:
+                        # the contact opened in this step: the last interval of its work,
+                        # with the normal of its last step
+                        vn = v[i, 0] * whn[hq, 0] + v[i, 1] * whn[hq, 1] + v[i, 2] * whn[hq, 2]
+                        wk = wha[hq, 2] + 0.5 * wha[hq, 1] * vn * dt
+                        er = max(wha[hq, 3], 0.5 * mi * vn * vn)
+                        ratio = wk / er
+                        if ratio > worst and er < np.inf:
+                            worst = ratio
+                        if elim > 0.0 and wk > elim * er:
+                            if nen == 0:
+                                e_i = np.int64(i)
+                                e_w = wi
+                                e_work = wk
+                                e_ref = er
+                                e_steps = wha[hq, 4]
+                            nen += 1
+                        for a in range(NWA):
+                            wha[hq, a] = 0.0
                     for a in range(3):
-                        wht[ib + so + q, a] = 0.0
-                        whr[ib + so + q, a] = 0.0
-                        whn[ib + so + q, a] = 0.0
+                        wht[hq, a] = 0.0
+                        whr[hq, a] = 0.0
+                        whn[hq, a] = 0.0
         if nw > 0:
             wcount[i] = cnt
             wfn[i] = sfn
@@ -505,3 +593,15 @@ def _update_rows(i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, 
     red[R_PGNEXT] = pg_next
     red[R_FAR] = nfar
     red[R_BAD] = nbad
+    red[R_NSTEP] = nstep
+    red[R_SI] = s_i
+    red[R_SW] = s_w
+    red[R_SQ] = s_q
+    red[R_NEN] = nen
+    red[R_EI] = e_i
+    red[R_EWALL] = e_w
+    red[R_EW] = e_work
+    red[R_EREF] = e_ref
+    red[R_ESTEPS] = e_steps
+    red[R_WORST] = worst
+    red[R_QMAX] = qmax

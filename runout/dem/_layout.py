@@ -31,8 +31,23 @@ CHUNK = 256  # particles per parallel task (amortises the call of the row kernel
 NBUF = 6  # force buffer columns: force, torque
 SCHUNK = 256  # particles per fused pair-and-update chunk of the serial path
 # per-chunk sums of the pair kernel: elastic normal, tangential energy, dashpot and
-# friction work, overlaps above the limit
-NRP = 5
+# friction work, overlaps above the limit (summed), then the per-contact checks of the
+# chunk (the first offending contact of each check, not summed): P_NSTEP contacts past
+# their critical step, the first one's rows P_SI, P_SJ and its (dt/dt_c)² P_SQ; P_NEN
+# contacts that opened having created energy, the first one's rows P_EI, P_EJ, its work
+# P_EW, reference energy P_EREF and life in steps P_ESTEPS; P_WORST the largest W/E_ref of
+# the contacts that opened, P_QMAX the largest (dt/dt_c)² of the active contacts
+P_NSTEP, P_SI, P_SJ, P_SQ = 5, 6, 7, 8
+P_NEN, P_EI, P_EJ, P_EW, P_EREF, P_ESTEPS = 9, 10, 11, 12, 13, 14
+P_WORST, P_QMAX = 15, 16
+NRP = 17
+# columns of the per-pair state ``pst``: overlap and signed normal force at the last step,
+# and the energy audit of the contact (work done on the particles W, reference energy
+# E_ref, number of steps in contact)
+PS_DELTA, PS_FN, PS_W, PS_EREF, PS_STEPS = 0, 1, 2, 3, 4
+NPS = 5
+# columns of the per-wall-slot audit ``wha`` (the same meaning as PS_*)
+NWA = 5
 # per-chunk sums of the particle kernel
 R_KT, R_KR, R_PG, R_KPOS = 0, 1, 2, 3
 R_EN, R_ET, R_DD, R_DF = 4, 5, 6, 7  # wall contacts
@@ -40,7 +55,17 @@ R_BC, R_BM, R_BL, R_BF = 8, 9, 10, 11  # first halves of the works (this step's 
 R_AC, R_AM, R_AL, R_AF = 12, 13, 14, 15  # second halves (carried to the next step)
 R_PGNEXT, R_FAR, R_BAD = 16, 17, 18
 R_BX, R_AX = 19, 20  # the two halves of the external forces' work
-NRU = 21
+NRS = 21  # the columns summed over the chunks; the wall-contact checks follow (first
+# offender of the chunk, as the P_* columns; R_SW, R_EWALL the wall's index)
+R_NSTEP, R_SI, R_SW, R_SQ = 21, 22, 23, 24
+R_NEN, R_EI, R_EWALL, R_EW, R_EREF, R_ESTEPS = 25, 26, 27, 28, 29, 30
+R_WORST, R_QMAX = 31, 32
+NRU = 33
+# fpar slots of the per-contact checks: the energy limit (in), the largest W/E_ref of an
+# opened contact and (dt/dt_c)² of an active one so far (in/out), the details of a stop
+F_ELIM, F_WORST, F_QMAX = 21, 22, 23
+F_DW, F_DEREF, F_DSTEPS, F_DQ, F_DWALL = 24, 25, 26, 27, 28
+NFPAR = 32
 
 # per-particle shares of the energy sums at the last step of a call (``pe`` columns): the
 # shadow kinetic energies, the gravitational energy (periodic images included), the elastic
@@ -54,3 +79,4 @@ NPE = 15
 # status codes
 OK, NONFINITE, OVERLAP, ENERGY = 0, 1, 2, 3
 RENUMBER = 4  # not an error: the caller renumbers the particles and calls again
+CONTACT_STEP, CONTACT_ENERGY = 5, 6  # a contact past its critical step, or that created energy

@@ -14,21 +14,57 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from runout.dem._layout import CHUNK
+from runout.dem._layout import (
+    CHUNK,
+    P_EI,
+    P_EJ,
+    P_EREF,
+    P_ESTEPS,
+    P_EW,
+    P_NEN,
+    P_NSTEP,
+    P_QMAX,
+    P_SI,
+    P_SJ,
+    P_SQ,
+    P_WORST,
+)
 from runout.dem.contacts import FASTMATH, contact_law, rolling_law, rotate_spring_dx
 
 __all__ = ["pair_forces"]
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, rolling, red):
+def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, rolling, red):
     """Forces of the pairs of rows ``i0 <= i < i1`` of the half list.
 
     Sums into the force buffer ``fb[i]`` (force, torque) and the chunk's totals
-    ``red[0:5]``; ``pst[k] = (overlap, normal force)`` of pair ``k``. The branch vector of
-    pair ``k`` is ``x_i − x_j + shtab[psh[k]]`` (its periodic image, fixed between
-    rebuilds: :func:`runout.dem.neighbours.scan_pairs`). ``state``, ``pairs``: the particle
-    and the pair arrays (:func:`runout.dem.engine.advance`).
+    ``red[0:5]``; ``pst[k] = (overlap, normal force, W, E_ref, steps)`` of pair ``k``
+    (``PS_*`` columns). The branch vector of pair ``k`` is ``x_i − x_j + shtab[psh[k]]``
+    (its periodic image, fixed between rebuilds:
+    :func:`runout.dem.neighbours.scan_pairs`). ``state``, ``pairs``: the particle and the
+    pair arrays (:func:`runout.dem.engine.advance`).
+
+    Per-contact checks (the chunk's first offender of each in ``red[P_*]``):
+
+    * step: a contact is past its own critical step when ``q = dt² kst / m* > 1``
+      (``kst`` from :func:`runout.dem.contacts.contact_law`, :mod:`runout.dem._critical`;
+      ``q = (dt/dt_c)²``);
+    * energy audit: the work of the normal force on the particles over the contact's life,
+      ``W = Σ ½ (F_{n−1} + F_n)(δ_{n−1} − δ_n)`` (the trapezoid on the change of the
+      overlap, which for a head-on contact is the relative displacement along the normal
+      ``v_n dt``: the contact's exact share of the change of the leapfrog's half-step
+      kinetic energy; on the overlap, the elastic part telescopes exactly and a grazing
+      contact, whose normal turns within a step, is not mistaken for an active one),
+      from the interval before its first step (``F = 0`` and the overlap ``δ_p`` of the
+      positions a step before, ``x − v dt``) to the interval in which it opened
+      (``F_n = 0``, ``δ_n = R_i + R_j − r < 0``). A passive contact does no positive net
+      work; when it opens with ``W > elim · E_ref`` (``E_ref`` = the larger of the incoming
+      ``½ m* v_n²`` and the largest elastic energy of the contact) it created energy. A
+      contact found already overlapping at its first step (``δ_p > 0``: particles added
+      or started in contact) is credited with the
+      elastic energy it held then, ``E_n (δ_p/δ)²`` (exact for the linear law), which it
+      may give back. ``elim = 0`` disables the audit's stop (the largest ratio is still kept).
     """
     x, v, w, rad, mat = state[0], state[1], state[2], state[3], state[9]  # KERNEL_FIELDS
     ptr, nbr, psh, ht, hr, pst = pairs
@@ -37,6 +73,19 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, rolling, r
     d_dash = 0.0
     d_fric = 0.0
     nbad = 0
+    dt2 = dt * dt
+    nstep = 0
+    s_i = -1
+    s_j = -1
+    s_q = 0.0
+    nen = 0
+    e_i = -1
+    e_j = -1
+    e_w = 0.0
+    e_ref = 0.0
+    e_steps = 0.0
+    worst = -np.inf
+    qmax = 0.0
     # unsigned indices throughout: Numba then omits the negative-index wraparound test of
     # every array access (a fifth of the kernel's time)
     one = np.uint64(1)
@@ -74,6 +123,29 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, rolling, r
             rs = ri + rj
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= rs * rs:
+                d0 = pst[k, 0]
+                if d0 > 0.0:
+                    # the contact opened in this step: the last interval of its work
+                    r = math.sqrt(r2)
+                    wk = pst[k, 2] + 0.5 * pst[k, 1] * (d0 - (rs - r))
+                    # the normal kinetic energy the pair leaves with counts too (a contact
+                    # kicked open by others moves apart faster than its force could do)
+                    vn = ((vi0 - v[j, 0]) * dx + (vi1 - v[j, 1]) * dy + (vi2 - v[j, 2]) * dz) / r
+                    er = max(pst[k, 3], 0.5 * vn * vn / (imi + im[j]))
+                    ratio = wk / er
+                    if ratio > worst and er < np.inf:  # (inf: voided by a move by hand)
+                        worst = ratio
+                    if elim > 0.0 and wk > elim * er:
+                        if nen == 0:
+                            e_i = np.int64(i)
+                            e_j = np.int64(j)
+                            e_w = wk
+                            e_ref = er
+                            e_steps = pst[k, 4]
+                        nen += 1
+                    pst[k, 2] = 0.0
+                    pst[k, 3] = 0.0
+                    pst[k, 4] = 0.0
                 pst[k, 0] = 0.0
                 pst[k, 1] = 0.0
                 ht[k, 0] = 0.0
@@ -109,7 +181,7 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, rolling, r
             vy = vi1 - v[j, 1] - (sz * nx - sx * nz)
             vz = vi2 - v[j, 2] - (sx * ny - sy * nx)
             mj_ = np.uint64(mat[j])
-            fx, fy, fz, cx, cy, cz, fn, afn, kt, en, et, dd, df, hx, hy, hz = contact_law(
+            fx, fy, fz, cx, cy, cz, fn, afn, kt, en, et, dd, df, hx, hy, hz, kst = contact_law(
                 pp[mi_, mj_, 0],
                 pp[mi_, mj_, 1],
                 pp[mi_, mj_, 2],
@@ -119,6 +191,7 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, rolling, r
                 pp[mi_, mj_, 11],
                 pp[mi_, mj_, 12],
                 pp[mi_, mj_, 13],
+                pp[mi_, mj_, 14],
                 delta,
                 nx,
                 ny,
@@ -178,8 +251,43 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, rolling, r
             fb[j, 3] -= rj * cx + mx
             fb[j, 4] -= rj * cy + my
             fb[j, 5] -= rj * cz + mz
+            # the per-contact checks: the step, (dt/dt_c)² = dt² kst/m*, and the energy audit
+            q = dt2 * kst * si
+            if q > qmax:
+                qmax = q
+            if q > 1.0:
+                if nstep == 0:
+                    s_i = np.int64(i)
+                    s_j = np.int64(j)
+                    s_q = q
+                nstep += 1
+            d0 = pst[k, 0]
+            if d0 > 0.0:
+                wk = pst[k, 2] + 0.5 * (pst[k, 1] + fn) * (d0 - delta)
+                er = max(pst[k, 3], en)
+                ns = pst[k, 4] + 1.0
+            else:
+                # its first step: the interval before it, from the overlap a step before
+                # (the positions then are x − v dt: exact, also when the normal turns
+                # within the step as in a grazing contact)
+                vn = vx * nx + vy * ny + vz * nz
+                ex = dx - (vi0 - v[j, 0]) * dt
+                ey = dy - (vi1 - v[j, 1]) * dt
+                ez = dz - (vi2 - v[j, 2]) * dt
+                dp = rs - math.sqrt(ex * ex + ey * ey + ez * ez)
+                wk = 0.5 * fn * (dp - delta)
+                er = max(0.5 * meff * vn * vn, en)
+                if dp > 0.0:
+                    # found in contact (added, or at the first step): the elastic energy it
+                    # held then (½ k δ² for the linear law) was stored before
+                    dp = min(dp / delta, 1.0)
+                    wk -= en * dp * dp
+                ns = 1.0
             pst[k, 0] = delta
             pst[k, 1] = fn
+            pst[k, 2] = wk
+            pst[k, 3] = er
+            pst[k, 4] = ns
             e_n += en
             e_t += et
             d_dash += dd
@@ -197,18 +305,31 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, rolling, r
     red[2] = d_dash
     red[3] = d_fric
     red[4] = nbad
+    red[P_NSTEP] = nstep
+    red[P_SI] = s_i
+    red[P_SJ] = s_j
+    red[P_SQ] = s_q
+    red[P_NEN] = nen
+    red[P_EI] = e_i
+    red[P_EJ] = e_j
+    red[P_EW] = e_w
+    red[P_EREF] = e_ref
+    red[P_ESTEPS] = e_steps
+    red[P_WORST] = worst
+    red[P_QMAX] = qmax
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def pair_forces(state, im, ia, pairs, shtab, pbuf, pp, dt, olim, rolling, red):
+def pair_forces(state, im, ia, pairs, shtab, pbuf, pp, dt, olim, elim, rolling, red):
     """Forces of all listed pairs, accumulated into the per-thread buffers ``pbuf[t, i]``.
 
     Parallel over chunks of ``CHUNK`` rows. ``pst[k]``: overlap and normal force of pair
     ``k`` (0 for open pairs, whose history is cleared); ``shtab[psh[k]]``: its periodic
     image shift. Chunk ``c``'s sums go to ``red[c, 0:5]``: elastic
     normal and tangential energy, dashpot and friction work, and the number of overlaps
-    above ``olim`` times the smaller radius. ``im``, ``ia``: inverse mass and inverse
-    rolling inertia ``1/(I + m R²)`` of every particle, 0 for fixed ones.
+    above ``olim`` times the smaller radius; its per-contact checks to ``red[c, P_*]``
+    (:func:`_pair_rows`, ``elim`` the contact energy limit). ``im``, ``ia``: inverse mass
+    and inverse rolling inertia ``1/(I + m R²)`` of every particle, 0 for fixed ones.
     """
     n = state[0].shape[0]
     for c in prange((n + CHUNK - 1) // CHUNK):
@@ -226,6 +347,7 @@ def pair_forces(state, im, ia, pairs, shtab, pbuf, pp, dt, olim, rolling, red):
             pp,
             dt,
             olim,
+            elim,
             rolling,
             red[c],
         )

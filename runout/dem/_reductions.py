@@ -3,7 +3,8 @@
 The serial bookkeeping of :func:`runout.dem.engine.advance` after the kernels of a step:
 :func:`chunk_sums` adds the chunks' sums in chunk order (and the wall forces, impulses and
 force peaks), :func:`book_step` books the works, energies and dissipation of the step in
-``ebuf``, :func:`blow_up` and :func:`energy_growth` name the particle of a blow-up. Also
+``ebuf``, :func:`blow_up`, :func:`contact_checks` and :func:`energy_growth` name the
+particle (or pair) of a blow-up. Also
 the per-particle shares of the energy sums (:func:`_energy_shares`, for the open-system
 ledger), the inverse masses and the gravitational energy of the periodic images.
 """
@@ -15,6 +16,8 @@ import math
 from numba import njit
 
 from runout.dem._layout import (
+    CONTACT_ENERGY,
+    CONTACT_STEP,
     E_AC,
     E_AF,
     E_AL,
@@ -39,9 +42,28 @@ from runout.dem._layout import (
     E_WEXT,
     E_WFLUID,
     ENERGY,
+    F_DEREF,
+    F_DQ,
+    F_DSTEPS,
+    F_DW,
+    F_DWALL,
+    F_QMAX,
+    F_WORST,
     NONFINITE,
-    NRU,
+    NRS,
     OVERLAP,
+    P_EI,
+    P_EJ,
+    P_EREF,
+    P_ESTEPS,
+    P_EW,
+    P_NEN,
+    P_NSTEP,
+    P_QMAX,
+    P_SI,
+    P_SJ,
+    P_SQ,
+    P_WORST,
     R_AC,
     R_AF,
     R_AL,
@@ -54,13 +76,25 @@ from runout.dem._layout import (
     R_BX,
     R_DD,
     R_DF,
+    R_EI,
     R_EN,
+    R_EREF,
+    R_ESTEPS,
     R_ET,
+    R_EW,
+    R_EWALL,
     R_KPOS,
     R_KR,
     R_KT,
+    R_NEN,
+    R_NSTEP,
     R_PG,
     R_PGNEXT,
+    R_QMAX,
+    R_SI,
+    R_SQ,
+    R_SW,
+    R_WORST,
 )
 
 
@@ -175,7 +209,7 @@ def _image_energy(mass, vol, fixed, image, fpar, ipar):
 def chunk_sums(redp, redu, wred, tot, winst, wimp, wpeak, dt):
     """The sums of the chunks' rows of a step, in chunk order (deterministic).
 
-    ``tot``: the particle kernel's sums (``R_*``); the walls get the force of the
+    ``tot``: the particle kernel's sums (``R_*`` below ``NRS``); the walls get the force of the
     particles, ``winst``, its impulse added to ``wimp`` and its magnitude to the running
     maxima ``wpeak``. Returns the pair kernel's sums: elastic normal and tangential
     energy, dashpot and friction work, and the number of overlaps above the limit.
@@ -187,7 +221,7 @@ def chunk_sums(redp, redu, wred, tot, winst, wimp, wpeak, dt):
     d_dash = 0.0
     d_fric = 0.0
     nover = 0.0
-    for c in range(NRU):
+    for c in range(NRS):
         tot[c] = 0.0
     for ch in range(nch):
         e_n += redp[ch, 0]
@@ -195,7 +229,7 @@ def chunk_sums(redp, redu, wred, tot, winst, wimp, wpeak, dt):
         d_dash += redp[ch, 2]
         d_fric += redp[ch, 3]
         nover += redp[ch, 4]
-        for c in range(NRU):
+        for c in range(NRS):
             tot[c] += redu[ch, c]
     for wi in range(nw):
         sx = 0.0
@@ -330,6 +364,76 @@ def blow_up(bad, ptr, nbr, pst, rad, nover, ipar, status):
     status[1] = ipar[7]
     status[2] = who
     status[3] = other
+
+
+@njit(cache=True, error_model="numpy")
+def contact_checks(redp, redu, rb, fpar, ipar, status):
+    """The per-contact checks of a step: whether a contact was past its critical step or
+    opened having created energy; then ``status`` gets the pair (or particle, ``−1``) and
+    ``fpar[F_D*]`` the details.
+
+    ``redp``, ``redu``: the pair and particle kernels' chunk rows (``P_*``, ``R_*``
+    columns: :func:`runout.dem._pairs._pair_rows`, :func:`runout.dem._integrate._update_rows`);
+    ``rb``: the pairs whose audit was closed at the step's list rebuild (a ``P_*`` row,
+    :func:`runout.dem._rebuild._close_lost`).
+    Keeps the largest ``W/E_ref`` of an opened contact and ``(dt/dt_c)²`` of an active one
+    in ``fpar[F_WORST]``, ``fpar[F_QMAX]``. The first chunk's offender is named (pairs
+    before walls); the step check before the energy audit.
+    """
+    nch = redp.shape[0]
+    nstep = 0.0
+    nen = rb[P_NEN]
+    fpar[F_WORST] = max(fpar[F_WORST], rb[P_WORST])
+    for ch in range(nch):
+        nstep += redp[ch, P_NSTEP] + redu[ch, R_NSTEP]
+        nen += redp[ch, P_NEN] + redu[ch, R_NEN]
+        fpar[F_WORST] = max(fpar[F_WORST], redp[ch, P_WORST], redu[ch, R_WORST])
+        fpar[F_QMAX] = max(fpar[F_QMAX], redp[ch, P_QMAX], redu[ch, R_QMAX])
+    if nstep == 0.0 and nen == 0.0:
+        return False
+    status[1] = ipar[7]
+    fpar[F_DWALL] = -1.0
+    if nstep > 0.0:
+        status[0] = CONTACT_STEP
+        for ch in range(nch):
+            if redp[ch, P_NSTEP] > 0.0:
+                status[2] = int(redp[ch, P_SI])
+                status[3] = int(redp[ch, P_SJ])
+                fpar[F_DQ] = redp[ch, P_SQ]
+                return True
+        for ch in range(nch):
+            if redu[ch, R_NSTEP] > 0.0:
+                status[2] = int(redu[ch, R_SI])
+                status[3] = -1
+                fpar[F_DWALL] = redu[ch, R_SW]
+                fpar[F_DQ] = redu[ch, R_SQ]
+                return True
+    status[0] = CONTACT_ENERGY
+    if rb[P_NEN] > 0.0:
+        status[2] = int(rb[P_EI])
+        status[3] = int(rb[P_EJ])
+        fpar[F_DW] = rb[P_EW]
+        fpar[F_DEREF] = rb[P_EREF]
+        fpar[F_DSTEPS] = rb[P_ESTEPS]
+        return True
+    for ch in range(nch):
+        if redp[ch, P_NEN] > 0.0:
+            status[2] = int(redp[ch, P_EI])
+            status[3] = int(redp[ch, P_EJ])
+            fpar[F_DW] = redp[ch, P_EW]
+            fpar[F_DEREF] = redp[ch, P_EREF]
+            fpar[F_DSTEPS] = redp[ch, P_ESTEPS]
+            return True
+    for ch in range(nch):
+        if redu[ch, R_NEN] > 0.0:
+            status[2] = int(redu[ch, R_EI])
+            status[3] = -1
+            fpar[F_DWALL] = redu[ch, R_EWALL]
+            fpar[F_DW] = redu[ch, R_EW]
+            fpar[F_DEREF] = redu[ch, R_EREF]
+            fpar[F_DSTEPS] = redu[ch, R_ESTEPS]
+            return True
+    return True
 
 
 @njit(cache=True, error_model="numpy")

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from runout.dem._critical import linear_critical_step
 from runout.dem.materials import HertzMindlin
 
 __all__ = ["TimeStep"]
@@ -65,12 +66,6 @@ class TimeStep:
                 best = min(best, math.pi * r * math.sqrt(rho / g) / (0.1631 * nu + 0.8766))
         else:
 
-            def lim(k, kt, zeta, meff):
-                w = math.sqrt(k / meff)
-                dt_n = 2.0 / w * (math.sqrt(1.0 + zeta * zeta) - zeta)
-                dt_t = 2.0 / math.sqrt(3.5 * kt / meff) if kt > 0 else math.inf
-                return min(dt_n, dt_t)
-
             def lightest(k, n_):
                 sel = np.sort(self._p.mass[mob & (self._p.mat == k)])
                 return sel[:n_]
@@ -90,12 +85,12 @@ class TimeStep:
                         cands.append(la[0])
                     if cands:
                         p = self._pp[a, b]
-                        best = min(best, lim(p[1], p[2], p[3], min(cands)))
+                        best = min(best, linear_critical_step(p[1], p[2], p[3], min(cands)))
                 for w in range(len(self._walls)):
                     p = self._wpp[a, w]
                     if p[0] == HertzMindlin.law:
                         continue
-                    best = min(best, lim(p[1], p[2], p[3], la[0]))
+                    best = min(best, linear_critical_step(p[1], p[2], p[3], la[0]))
         if self.fluid is not None and self.fluid.viscosity > 0:
             tau = self._p.mass[mob] / (
                 3.0 * math.pi * self.fluid.viscosity * 2.0 * self._p.rad[mob]

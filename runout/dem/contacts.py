@@ -139,6 +139,7 @@ def contact_law(
     p11,
     p12,
     p13,
+    p14,
     delta,
     nx,
     ny,
@@ -157,8 +158,8 @@ def contact_law(
 
     Parameters
     ----------
-    law, p1, p2, mu, coh, p10, p11, p12, p13 : float
-        Slots 0, 1, 2, 5, 9, 10, 11, 12 and 13 of the contact's parameter vector (see
+    law, p1, p2, mu, coh, p10, p11, p12, p13, p14 : float
+        Slots 0, 1, 2, 5, 9, 10, 11, 12, 13 and 14 of the contact's parameter vector (see
         :mod:`runout.dem.materials`).
     delta : float
         Overlap (> 0).
@@ -177,11 +178,12 @@ def contact_law(
     Returns
     -------
     tuple
-        ``(fx, fy, fz, cx, cy, cz, fn, afn, kt, e_n, e_t, d_dash, d_fric, hx, hy, hz)``:
-        force on i, ``c = n × F_t`` (torque on i is ``−R_i c``, on j ``−R_j c``), signed
-        and compressive normal force, tangential stiffness, elastic energy of the normal
-        and tangential springs, dashpot and friction work in this step, and the new
-        tangential spring.
+        ``(fx, fy, fz, cx, cy, cz, fn, afn, kt, e_n, e_t, d_dash, d_fric, hx, hy, hz,
+        kst)``: force on i, ``c = n × F_t`` (torque on i is ``−R_i c``, on j ``−R_j c``),
+        signed and compressive normal force, tangential stiffness, elastic energy of the
+        normal and tangential springs, dashpot and friction work in this step, the new
+        tangential spring, and the coefficient of the per-contact step check: the contact
+        is past its critical step when ``dt² kst > m*`` (:mod:`runout.dem._critical`).
     """
     vn = vx * nx + vy * ny + vz * nz
     vtx = vx - vn * nx
@@ -195,6 +197,7 @@ def contact_law(
         ct = p11 * sm  # 2 ζ_t √(k_t m*)
         fn_el = kn * delta
         fn = fn_el - cn * vn
+        kst = p14
     else:
         sq = math.sqrt(rstar * delta)  # Hertz contact radius a = √(R* δ)
         fn_el = 4.0 / 3.0 * p1 * sq * delta
@@ -205,6 +208,7 @@ def contact_law(
         ct = p11 * s4  # α √(m* 8 G* √R*) δ^{1/4}
         # Hertz: no attraction (the Tsuji α is calibrated with this clamp)
         fn = max(fn_el - cn * vn, 0.0)
+        kst = p14 * sq  # tangent stiffness 2 E* √(R* δ) over 4 g² (see _critical)
     # elastic energy: ½ k δ² (linear), (2/5) F δ (Hertz)
     e_n = p13 * fn_el * delta
     d_dash = (fn_el - fn) * vn * dt
@@ -250,7 +254,7 @@ def contact_law(
     fx = fn * nx + ftx
     fy = fn * ny + fty
     fz = fn * nz + ftz
-    return fx, fy, fz, cx, cy, cz, fn, afn, kt, e_n, e_t, d_dash, d_fric, hx, hy, hz
+    return fx, fy, fz, cx, cy, cz, fn, afn, kt, e_n, e_t, d_dash, d_fric, hx, hy, hz, kst
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)

@@ -70,7 +70,20 @@ import numpy as np
 from numba import njit, prange
 
 from runout.dem._integrate import _update_rows
-from runout.dem._layout import CHUNK, E_FIELDS, NBUF, NRP, NRU, OK, R_BAD, R_FAR, RENUMBER, SCHUNK
+from runout.dem._layout import (
+    CHUNK,
+    E_FIELDS,
+    F_ELIM,
+    NBUF,
+    NRP,
+    NRU,
+    OK,
+    P_WORST,
+    R_BAD,
+    R_FAR,
+    RENUMBER,
+    SCHUNK,
+)
 from runout.dem._pairs import _pair_rows, pair_forces
 from runout.dem._rebuild import _rebuild
 from runout.dem._reductions import (
@@ -79,6 +92,7 @@ from runout.dem._reductions import (
     blow_up,
     book_step,
     chunk_sums,
+    contact_checks,
     energy_growth,
 )
 
@@ -125,19 +139,24 @@ def advance(
     α, 5 local damping, 6 skin, 7–9 box origin, 10–12 box lengths, 13 fluid density,
     14 fluid viscosity, 15 overlap limit (fraction of the radius), 16 energy growth limit,
     17 reference energy, 18 reference gravitational energy, 19 start time, 20 kinetic
-    energy of the particles moving with the fluid.
+    energy of the particles moving with the fluid, 21 contact energy limit (``F_ELIM``;
+    0: no stop), 22–23 the largest ``W/E_ref`` of an opened contact and ``(dt/dt_c)²`` of an
+    active one so far (in/out), 24–28 the details of a contact check's stop (work,
+    reference energy, steps of the contact, ``(dt/dt_c)²``, wall index or −1;
+    :func:`runout.dem._reductions.contact_checks`).
     ``state``: the particle arrays as one tuple, in the order of
     :data:`runout.dem.state.KERNEL_FIELDS`: ``(x, v, w, rad, mass, inertia, vol, density,
     fixed, mat, image, xb, ufl, fext, pe, order)``
     (:meth:`runout.dem.state.ParticleState.kernel_arrays`); ``order[i]`` is the particle id
     of row ``i``. ``pairs``: the half Verlet list and its
     per-pair arrays, ``(ptr, nbr, psh, ht, hr, pst)`` (CSR rows, neighbours, periodic image
-    codes, tangential springs, rolling angles, overlap and normal force). ``renum``: the
+    codes, tangential springs, rolling angles, and ``pst``: overlap, normal force and the
+    energy audit of the contact, ``PS_*`` columns of :mod:`runout.dem._layout`). ``renum``: the
     new row of every old row when the caller renumbered the particles since the last list
     was built (empty: none).
 
     ``walls``: the walls and their contacts as one tuple ``(wtype, wip, wfp, wdata, woff,
-    wlen, wslot, wnslot, wpp, wht, whr, whn, scratch)`` — per wall its type, integer and
+    wlen, wslot, wnslot, wpp, wht, whr, whn, wha, scratch)`` — per wall its type, integer and
     float parameters, its data ``wdata[woff:woff + wlen]``, its first history slot and
     number of slots; ``wpp[material, wall]`` the contact parameters; per particle the
     wall-contact histories (2-D, row ``i * n_slots + slot``: tangential spring, rolling
@@ -171,6 +190,7 @@ def advance(
     dt = fpar[0]
     skin = fpar[6]
     olim = fpar[15]
+    elim = fpar[F_ELIM]
     status[0] = OK
     noperm = np.zeros(0, dtype=np.int64)
     # the cell grid of the last list built in this call (empty: none built)
@@ -205,11 +225,15 @@ def advance(
             if pp[a, b, 6] > 0.0:
                 flags[0] = True
     rolling = flags[0]
+    # the energy audits of pairs closed at a rebuild of the step (P_* columns)
+    rb = np.zeros(NRP)
     for it in range(nsteps):
         store = it == nsteps - 1  # per-particle energy shares at the last step
+        rb[:] = 0.0
+        rb[P_WORST] = -np.inf
         if ipar[5] != 0:
             npairs, perm, ngrid = _rebuild(
-                state, pairs, renum, lo, length, periodic, skin, sort, par
+                state, pairs, renum, lo, length, periodic, skin, sort, par, elim, rb
             )
             if perm.shape[0] > 0:
                 # renumbering needed: the caller permutes the particles and calls again
@@ -225,7 +249,7 @@ def advance(
             ipar[5] = 0
             ipar[6] += 1
         if par:
-            pair_forces(state, im, ia, pairs, shtab, pbuf, pp, dt, olim, rolling, redp)
+            pair_forces(state, im, ia, pairs, shtab, pbuf, pp, dt, olim, elim, rolling, redp)
             particle_update(state, pbuf, walls, fpar, ipar, wcount, wfn, bad, redu, wred, store)
         elif n > 0:
             # serial: rows of the half list and particle updates fused chunk by chunk —
@@ -236,8 +260,9 @@ def advance(
                 c0 = np.int64(ch) * SCHUNK
                 c1 = min(np.int64(n), c0 + SCHUNK)
                 _pair_rows(
-                    c0, c1, state, im, ia, pairs, shtab, pbuf[0], pp, dt, olim, rolling, redp[ch]
-                )
+                    c0, c1, state, im, ia, pairs, shtab, pbuf[0], pp, dt, olim, elim, rolling,
+                    redp[ch],
+                )  # fmt: skip
                 _update_rows(
                     c0,
                     c1,
@@ -258,6 +283,8 @@ def advance(
         # blow-up checks
         if tot[R_BAD] > 0 or nover > 0:
             blow_up(bad, pairs[0], pairs[1], pairs[5], rad, nover, ipar, status)
+            return pairs, noperm, grid
+        if contact_checks(redp, redu, rb, fpar, ipar, status):
             return pairs, noperm, grid
         if energy_growth(ebuf, tot, pg_img, fpar, mass, v, ipar, status):
             return pairs, noperm, grid

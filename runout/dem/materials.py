@@ -47,6 +47,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from runout.dem._critical import step_coefficient
+
 __all__ = [
     "LAW_HERTZ",
     "LAW_LINEAR",
@@ -71,11 +73,14 @@ LAW_HERTZ = 1
 # derived (filled by _derive): linear 10 2ζ_n√k_n, 11 2ζ_t√k_t, 12 1/k_t, 13 ½;
 #                              Hertz  10 α_n √(4E*/3), 11 α_t √(8G*), 12 unused, 13 ⅖
 # (13: the elastic normal energy is table[13] · F_el · δ)
-NPARAM = 14
+# 14: the per-contact step check's coefficient K (runout.dem._critical.step_coefficient):
+#     a contact is past its critical step when dt² K > m* (linear), dt² K √(R* δ) > m*
+#     (Hertz)
+NPARAM = 15
 
 
 def _derive(p: np.ndarray) -> np.ndarray:
-    """Fill the derived slots 10–13 (constants the kernel would otherwise recompute)."""
+    """Fill the derived slots 10–14 (constants the kernel would otherwise recompute)."""
     if p[0] == LAW_LINEAR:
         p[10] = 2.0 * p[3] * math.sqrt(p[1])
         p[11] = 2.0 * p[4] * math.sqrt(p[2])
@@ -86,6 +91,7 @@ def _derive(p: np.ndarray) -> np.ndarray:
         p[11] = p[4] * math.sqrt(8.0 * p[2])
         p[12] = 0.0
         p[13] = 0.4
+    p[14] = step_coefficient(p[0] == LAW_LINEAR, p[1], p[2], p[3])
     return p
 
 

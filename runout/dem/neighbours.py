@@ -11,7 +11,8 @@ quadtrees, Delaunay); this module implements the standard combination for sphere
    CSR form (``ptr``, ``nbr``), each row sorted. It stays valid until some particle has moved
    more than ``skin / 2`` since the build (then two particles may have closed the skin).
    Pairs of two fixed particles are left out.
-3. **History transfer** (:func:`transfer_history`): the tangential and rolling springs of
+3. **History transfer** (:func:`transfer_history`): the tangential and rolling springs (and
+   the state of the pairs in contact) of
    pairs present in both lists are copied (looked up in the new, sorted rows, through the
    renumbering of the particles when they were re-sorted); pairs that left the list are
    forgotten.
@@ -462,8 +463,9 @@ def transpose(ptr, nbr, n):
 
 @njit(cache=True, error_model="numpy")
 def transfer_history(
-    old_ptr, old_nbr, old_ht, old_hr, new_of_old, new_ptr, new_nbr, new_ht, new_hr
-):
+    old_ptr, old_nbr, old_ht, old_hr, old_pst, new_of_old, new_ptr, new_nbr, new_ht, new_hr,
+    new_pst, lost,
+):  # fmt: skip
     """Carry the per-pair histories of the pairs present in both lists over to the new one.
 
     Parameters
@@ -473,27 +475,38 @@ def transfer_history(
         (particles added since).
     old_ht, old_hr : float64[npairs_old, 3]
         Tangential springs and rolling angles of the old pairs.
+    old_pst : float64[npairs_old, NPS]
+        Their state at the last step (overlap, normal force and the energy audit, ``PS_*``
+        columns of :mod:`runout.dem._layout`; overlap 0 for an open pair).
     new_of_old : int64[N]
         New number of every old particle (the identity when they were not re-sorted).
     new_ptr, new_nbr : int64 arrays
         The new half list (rows ascending).
-    new_ht, new_hr : float64[npairs_new, 3]
+    new_ht, new_hr, new_pst : float64 arrays
         Filled: the history of a pair found in both lists, zero otherwise.
+    lost : int64[npairs_old]
+        Filled: the old pairs in contact at the last step that are not in the new list
+        (they have opened since: their energy audit is closed by the caller); returns how
+        many.
 
-    Only pairs with a non-zero history are looked up (in their new row). A pair whose two
-    particles swapped order in the renumbering gets its history negated (the springs are
-    displacements of the first particle of the pair relative to the second).
+    Only pairs with a non-zero history or in contact at the last step are looked up (in
+    their new row). A pair whose two particles swapped order in the renumbering gets its
+    springs negated (they are displacements of the first particle of the pair relative to
+    the second); its state (scalars) is kept as it is.
     """
     nold = old_ptr.shape[0] - 1
     new_ht[:, :] = 0.0
     new_hr[:, :] = 0.0
+    new_pst[:, :] = 0.0
+    nps = new_pst.shape[1]
+    nlost = 0
     roll = old_hr.shape[0] > 0 and new_hr.shape[0] > 0
     for i in range(nold):
         for k in range(old_ptr[i], old_ptr[i + 1]):
             hz = old_ht[k, 0] == 0.0 and old_ht[k, 1] == 0.0 and old_ht[k, 2] == 0.0
             if roll:
                 hz = hz and old_hr[k, 0] == 0.0 and old_hr[k, 1] == 0.0 and old_hr[k, 2] == 0.0
-            if hz:
+            if hz and not old_pst[k, 0] > 0.0:
                 continue
             a = new_of_old[i]
             b = new_of_old[old_nbr[k]]
@@ -503,16 +516,24 @@ def transfer_history(
                 # particle against the second, change sign
                 a, b = b, a
                 sign = -1.0
+            found = False
             for q in range(new_ptr[a], new_ptr[a + 1]):
                 jb = new_nbr[q]
                 if jb >= b:
                     if jb == b:
+                        found = True
                         for c in range(3):
                             new_ht[q, c] = sign * old_ht[k, c]
                         if roll:
                             for c in range(3):
                                 new_hr[q, c] = sign * old_hr[k, c]
+                        for c in range(nps):
+                            new_pst[q, c] = old_pst[k, c]
                     break
+            if not found and old_pst[k, 0] > 0.0:
+                lost[nlost] = k
+                nlost += 1
+    return nlost
 
 
 @njit(cache=True, error_model="numpy")

@@ -18,7 +18,23 @@ import numpy as np
 
 from runout.dem import engine
 from runout.dem._energy_ledger import EnergyLedger
-from runout.dem._layout import E_FIELDS, RENUMBER
+from runout.dem._layout import (
+    CONTACT_ENERGY,
+    CONTACT_STEP,
+    E_FIELDS,
+    F_DEREF,
+    F_DQ,
+    F_DSTEPS,
+    F_DW,
+    F_DWALL,
+    F_ELIM,
+    F_QMAX,
+    F_WORST,
+    NFPAR,
+    NPS,
+    NWA,
+    RENUMBER,
+)
 from runout.dem._lifecycle import ParticleLifecycle, RemovedParticles
 from runout.dem._packing import Packing
 from runout.dem._records import Records
@@ -32,7 +48,13 @@ from runout.dem.walls import Wall
 
 __all__ = ["RemovedParticles", "Simulation"]
 
-_REASONS = {1: "non-finite state", 2: "overlap", 3: "energy growth"}
+_REASONS = {
+    1: "non-finite state",
+    2: "overlap",
+    3: "energy growth",
+    CONTACT_STEP: "contact past its critical step",
+    CONTACT_ENERGY: "contact created energy",
+}
 
 
 class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger, Records):
@@ -78,6 +100,38 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         A run stops when the kinetic plus elastic energy exceeds this multiple of the
         energy available (initial kinetic + elastic energy, the gravitational energy released
         since and the fluid work); 0 disables the check.
+    contact_energy_limit : float
+        Per-contact energy audit: every contact (pair or wall) sums the work its normal
+        force does on the particles, ``W = Σ ½ (F_{n−1} + F_n)(δ_{n−1} − δ_n)`` over its
+        life (for the leapfrog and a head-on contact, its exact share of the change of the
+        half-step kinetic energy: ``(e² − 1) ½ m* v²`` for a binary impact). A passive
+        spring–dashpot or Hertz contact does no positive net work; when a contact opens
+        with ``W`` above this fraction of its reference energy ``E_ref`` (the largest of
+        the normal relative kinetic energy ``½ m* v_n²`` at its onset and at its opening
+        and the largest elastic energy it stored), the run stops with
+        :class:`~runout.dem.errors.InstabilityError` (reason ``"contact created
+        energy"``). 0 disables the stop. The default 0.5: for an elastic linear contact the
+        leapfrog conserves ``K (1 − (ω dt)² φ (1 − φ))`` inside the contact (``φ`` the
+        fraction of a step between the contact's start or end and the next step), so a
+        contact gains at most ``(ω dt)²/4 / (1 − (ω dt)²/4)`` of the incoming energy:
+        0.042 at ``ω dt = 0.4`` (the default ``dt_fraction`` 0.2 on the stiffest, lightest
+        contact; ``2 (ω dt)² = 0.32`` is a looser bound); measured over onset phases and
+        ζ = 0 … 0.9 on a wall impact: at most 0.025 at 0.2 × critical, 0.05 at 0.7 ×, and
+        0.17–1.24 at 0.9 × critical (where the ζ = 0.2 impact rebounds with e = 1.77).
+        The largest ratio so far is :attr:`contact_energy_ratio`. (The outgoing kinetic
+        energy is in ``E_ref`` because a contact kicked open by other contacts within one
+        step, as in dense flows, separates faster than its own force could push it: its
+        ``W`` is small beside that energy but not beside the little it stored.)
+
+        Independently of it, every active contact is checked against its own critical
+        step (its linearised oscillator: ``2/ω (√(1 + ζ²) − ζ)`` with the contact's
+        effective mass and, for a Hertz contact, the tangent stiffness
+        ``2 E* √(R* δ)`` at its overlap, :mod:`runout.dem._critical`): a contact past it
+        stops the run (reason ``"contact past its critical step"``). This matters only
+        with ``allow_unstable`` (a fixed ``dt`` above :meth:`critical_time_step`, which is
+        taken over the lightest particles): such a run stops when a contact that forms is
+        past its limit, and runs when the light particles never touch. The largest
+        ``dt/dt_c`` so far is :attr:`contact_step_ratio`.
     parallel : bool, optional
         Use the multi-threaded kernels (Numba ``prange``, as many threads as
         ``numba.get_num_threads()``). None: when there are at least
@@ -114,6 +168,7 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         disk_thickness: float | None = None,
         overlap_limit: float = 0.25,
         energy_growth_limit: float = 1e3,
+        contact_energy_limit: float = 0.5,
         parallel: bool | None = None,
         spatial_sort: bool | None = None,
     ):
@@ -124,7 +179,7 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         if gravity is None:
             gravity = (0.0, -9.81) if dim == 2 else (0.0, 0.0, -9.81)
         self._gravity = self._to3(gravity, "gravity")
-        self._fpar = np.zeros(24)
+        self._fpar = np.zeros(NFPAR)
         self._ipar = np.zeros(16, dtype=np.int64)
         self._fpar[1:4] = self._gravity
         if not (math.isfinite(mass_damping) and mass_damping >= 0):
@@ -137,6 +192,8 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         self._fpar[5] = local_damping
         self._fpar[15] = overlap_limit
         self._fpar[16] = energy_growth_limit
+        self.contact_energy_limit = contact_energy_limit
+        self._fpar[F_WORST] = -math.inf
         self.dt_fraction = dt_fraction
         self.allow_unstable = bool(allow_unstable)
         self._user_dt = None
@@ -202,7 +259,8 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         self._ht = np.zeros((0, 3))
         self._hr = np.zeros((0, 3))
         self._psh = np.zeros(0, dtype=np.int8)  # periodic image of each pair
-        self._pst = np.zeros((0, 2))  # (overlap, normal force) of each pair
+        # overlap, normal force and energy audit of each pair (PS_* columns)
+        self._pst = np.zeros((0, NPS))
         self._materials: list[Material] = []
         self._walls: list[Wall] = []
         self._wall_mats: list[Material] = []
@@ -326,6 +384,7 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
             p.wht.reshape(-1, 3),
             p.whr.reshape(-1, 3),
             p.whn.reshape(-1, 3),
+            p.wha.reshape(-1, NWA),
             p.scratch,
         )
 
@@ -402,9 +461,33 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         where = f"particle {who}"
         if code == 2 and other >= 0:
             where += f" (overlap with particle {other})"
+        details = {}
+        if code in (CONTACT_STEP, CONTACT_ENERGY):
+            wall = int(self._fpar[F_DWALL]) if other < 0 else -1
+            details["wall"] = wall
+            where = f"the contact of particle {who} with " + (
+                f"particle {other}" if other >= 0 else f"wall {wall}"
+            )
         if iwho >= 0:
             pos = self._p.x[iwho, self._axes]
             where += f" at {np.array2string(pos, precision=4)}"
+        if code == CONTACT_STEP:
+            ratio = math.sqrt(self._fpar[F_DQ])
+            details["step_ratio"] = ratio
+            where += (
+                f": dt is {ratio:.4g} × this contact's own critical step (its linearised "
+                "oscillator, the effective mass of the pair and, for Hertz, the stiffness at "
+                "its overlap)"
+            )
+        elif code == CONTACT_ENERGY:
+            w, eref, nst = self._fpar[F_DW], self._fpar[F_DEREF], int(self._fpar[F_DSTEPS])
+            details.update(energy_created=w, reference_energy=eref, contact_steps=nst)
+            where += (
+                f": its normal force did {w:.4g} J of work over the contact's {nst} steps, "
+                f"{w / eref:.3g} × its reference energy E_ref = {eref:.4g} J (limit "
+                f"contact_energy_limit = {self._fpar[F_ELIM]:g}): the contact is resolved in "
+                "too few steps"
+            )
         raise InstabilityError(
             f"DEM run became unstable at step {step} (t = {self.time:.6g} s, dt = "
             f"{self._fpar[0]:.4g} s, {self._fpar[0] / self.critical_time_step():.3g} × critical):"
@@ -415,7 +498,36 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
             particle=who,
             other=other,
             reason=reason,
+            details=details,
         )
+
+    @property
+    def contact_energy_limit(self) -> float:
+        """The per-contact energy audit's limit (the keyword of the same name; 0: off)."""
+        return float(self._fpar[F_ELIM])
+
+    @contact_energy_limit.setter
+    def contact_energy_limit(self, value: float) -> None:
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"contact_energy_limit must be >= 0, got {value!r}")
+        self._fpar[F_ELIM] = float(value)
+
+    @property
+    def contact_energy_ratio(self) -> float:
+        """The largest ``W/E_ref`` of a contact that has opened so far (``−inf``: none).
+
+        ``W``: the work of the contact's normal force on the particles over its life,
+        ``E_ref``: its reference energy (see ``contact_energy_limit``). Negative for a
+        dissipative contact (``e² − 1`` for a binary impact), up to round-off 0 for an
+        elastic one resolved in many steps.
+        """
+        return float(self._fpar[F_WORST])
+
+    @property
+    def contact_step_ratio(self) -> float:
+        """The largest ``dt/dt_c`` of an active contact so far (0: none), ``dt_c`` the
+        contact's own critical step (see ``contact_energy_limit``)."""
+        return math.sqrt(float(self._fpar[F_QMAX]))
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` time steps."""

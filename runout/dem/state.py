@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runout.dem._layout import NPE
+from runout.dem._layout import NPE, NWA
 from runout.dem.walls import MAX_WALL_CONTACTS
 
 __all__ = ["FIELDS", "KERNEL_FIELDS", "Field", "ParticleState"]
@@ -62,6 +62,8 @@ FIELDS: tuple[Field, ...] = (
     Field("wht", np.float64, (SLOTS, 3)),
     Field("whr", np.float64, (SLOTS, 3)),
     Field("whn", np.float64, (SLOTS, 3)),
+    # their energy audit (overlap, normal force, work, reference energy, steps: PS_*)
+    Field("wha", np.float64, (SLOTS, NWA)),
     # wall contacts of one step
     Field("scratch", np.float64, (MAX_WALL_CONTACTS, 4), renumbered=False),
     # outputs of the last step

@@ -3,7 +3,12 @@
 Tolerances: the depth-averaged Courant number is that of the first step (from the
 resting column's wave speed); during the run the largest one reached is up to 15 %
 higher (measured 1.066 at a nominal 1, order 1; 0.575 at 0.5, order 2). The DEM must be
-stable at 0.98 of the analytic limit and unstable beyond 1.02 of it.
+stable at 0.98 of the analytic limit and unstable beyond 1.02 of it, and no DEM run may be
+silently wrong: past the limit the sphere's wall contact is past its own critical step,
+which the DEM's per-contact step check reports (``InstabilityError``, reason ``"contact
+past its critical step"``) at the contact's first step. (Before that check, at 1.02 × the
+critical step with damping ratios 0.3 and 0.6 the oscillation grew 17 to 20-fold over
+2000 steps below the global energy-growth limit.)
 """
 
 from __future__ import annotations
@@ -53,12 +58,5 @@ def test_dem_stable_just_below_the_analytic_limit(dem_map):
     assert all(r["status"] == "detected-unstable" for r in dem_map if r["dt_over_critical"] >= 1.5)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: at 1.02 × the critical step with damping ratios 0.3 and 0.6 the "
-    "resting sphere's oscillation grows 17 to 20-fold over 2000 steps without the DEM's "
-    "InstabilityError (the growth per step is slow just past the limit): a known defect of the "
-    "DEM's blow-up check, to be fixed",
-)
 def test_dem_silently_wrong_class_is_empty(dem_map):
     assert not [r for r in dem_map if r["status"] == "silently-wrong"]

@@ -63,11 +63,13 @@ def test_stable_below_critical(fraction, zeta):
 @pytest.mark.parametrize("fraction", [1.05, 1.25, 1.5, 2.0])
 def test_blow_up_detected_beyond_critical(fraction, zeta):
     sim, _ = resting(fraction, zeta)
-    with pytest.raises(InstabilityError, match=r"unstable at step \d+ .* at particle 0") as info:
+    with pytest.raises(InstabilityError, match=r"unstable at step \d+ .* of particle 0") as info:
         sim.run(10_000 * sim.dt, record_interval=20 * sim.dt)
     err = info.value
     assert err.particle == 0
-    assert err.reason in ("overlap", "energy growth", "non-finite state")
+    # the sphere's wall contact is past its own critical step from the first step
+    assert err.reason == "contact past its critical step"
+    assert err.details["step_ratio"] == pytest.approx(fraction, rel=1e-9)
     assert 0 < err.step < 10_000
     ds = sim.results()
     assert ds.sizes["time"] >= 2  # the records so far, plus the state at the blow-up
