@@ -59,8 +59,13 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
       from the interval before its first step (``F = 0`` and the overlap ``δ_p`` of the
       positions a step before, ``x − v dt``) to the interval in which it opened
       (``F_n = 0``, ``δ_n = R_i + R_j − r < 0``). A passive contact does no positive net
-      work; when it opens with ``W > elim · E_ref`` (``E_ref`` = the larger of the incoming
-      ``½ m* v_n²`` and the largest elastic energy of the contact) it created energy. A
+      work; when it opens with ``W > elim · E_ref`` it created energy. ``E_ref`` is the
+      largest of the incoming ``½ m* v_n²``, the largest elastic energy of the contact
+      and, at the opening, ``½ m* (v_n − J/m*)²`` with ``J = Σ F_n dt`` the contact's own
+      normal impulse: the normal motion the other forces gave the pair (for a binary
+      impact, ``v_n − J/m*`` is the incoming velocity; a contact kicked open within a step
+      by other contacts, as in dense flows, separates much faster than its own force
+      could push it, and its small ``W`` is measured against that motion). A
       contact found already overlapping at its first step (``δ_p > 0``: particles added
       or started in contact) is credited with the
       elastic energy it held then, ``E_n (δ_p/δ)²`` (exact for the linear law), which it
@@ -128,10 +133,11 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                     # the contact opened in this step: the last interval of its work
                     r = math.sqrt(r2)
                     wk = pst[k, 2] + 0.5 * pst[k, 1] * (d0 - (rs - r))
-                    # the normal kinetic energy the pair leaves with counts too (a contact
-                    # kicked open by others moves apart faster than its force could do)
                     vn = ((vi0 - v[j, 0]) * dx + (vi1 - v[j, 1]) * dy + (vi2 - v[j, 2]) * dz) / r
-                    er = max(pst[k, 3], 0.5 * vn * vn / (imi + im[j]))
+                    # at the opening, the normal speed the pair leaves with less what this
+                    # contact's impulse gave it: the motion brought by the other forces
+                    u0 = vn - pst[k, 5] * (imi + im[j])
+                    er = max(pst[k, 3], 0.5 * u0 * u0 / (imi + im[j]))
                     ratio = wk / er
                     if ratio > worst and er < np.inf:  # (inf: voided by a move by hand)
                         worst = ratio
@@ -143,18 +149,17 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                             e_ref = er
                             e_steps = pst[k, 4]
                         nen += 1
-                    pst[k, 2] = 0.0
-                    pst[k, 3] = 0.0
-                    pst[k, 4] = 0.0
-                pst[k, 0] = 0.0
-                pst[k, 1] = 0.0
-                ht[k, 0] = 0.0
-                ht[k, 1] = 0.0
-                ht[k, 2] = 0.0
-                if rolling:
-                    hr[k, 0] = 0.0
-                    hr[k, 1] = 0.0
-                    hr[k, 2] = 0.0
+                    # its history is cleared (an open pair's, cleared when it opened or
+                    # made so by the list build, is zero already: not written again)
+                    for a in range(6):
+                        pst[k, a] = 0.0
+                    ht[k, 0] = 0.0
+                    ht[k, 1] = 0.0
+                    ht[k, 2] = 0.0
+                    if rolling:
+                        hr[k, 0] = 0.0
+                        hr[k, 1] = 0.0
+                        hr[k, 2] = 0.0
                 continue
             # the square root and the two divisions below are independent of each other
             q = 1.0 / r2
@@ -266,6 +271,7 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                 wk = pst[k, 2] + 0.5 * (pst[k, 1] + fn) * (d0 - delta)
                 er = max(pst[k, 3], en)
                 ns = pst[k, 4] + 1.0
+                jn = pst[k, 5] + fn * dt
             else:
                 # its first step: the interval before it, from the overlap a step before
                 # (the positions then are x − v dt: exact, also when the normal turns
@@ -283,11 +289,13 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                     dp = min(dp / delta, 1.0)
                     wk -= en * dp * dp
                 ns = 1.0
+                jn = fn * dt
             pst[k, 0] = delta
             pst[k, 1] = fn
             pst[k, 2] = wk
             pst[k, 3] = er
             pst[k, 4] = ns
+            pst[k, 5] = jn
             e_n += en
             e_t += et
             d_dash += dd

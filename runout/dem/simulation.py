@@ -107,8 +107,9 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         half-step kinetic energy: ``(e² − 1) ½ m* v²`` for a binary impact). A passive
         spring–dashpot or Hertz contact does no positive net work; when a contact opens
         with ``W`` above this fraction of its reference energy ``E_ref`` (the largest of
-        the normal relative kinetic energy ``½ m* v_n²`` at its onset and at its opening
-        and the largest elastic energy it stored), the run stops with
+        the normal relative kinetic energy ``½ m* v_n²`` at its onset, the largest elastic
+        energy it stored and, at its opening, ``½ m* (v_n − J/m*)²``, ``J`` its own normal
+        impulse: the normal motion the other forces gave the pair), the run stops with
         :class:`~runout.dem.errors.InstabilityError` (reason ``"contact created
         energy"``). 0 disables the stop. The default 0.5: for an elastic linear contact the
         leapfrog conserves ``K (1 − (ω dt)² φ (1 − φ))`` inside the contact (``φ`` the
@@ -118,10 +119,12 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         contact; ``2 (ω dt)² = 0.32`` is a looser bound); measured over onset phases and
         ζ = 0 … 0.9 on a wall impact: at most 0.025 at 0.2 × critical, 0.05 at 0.7 ×, and
         0.17–1.24 at 0.9 × critical (where the ζ = 0.2 impact rebounds with e = 1.77).
-        The largest ratio so far is :attr:`contact_energy_ratio`. (The outgoing kinetic
-        energy is in ``E_ref`` because a contact kicked open by other contacts within one
-        step, as in dense flows, separates faster than its own force could push it: its
-        ``W`` is small beside that energy but not beside the little it stored.)
+        The largest ratio so far is :attr:`contact_energy_ratio`. (The last term of
+        ``E_ref`` is the incoming energy again for a binary impact; it matters for a
+        contact kicked open by other contacts within one step, as in dense flows, which
+        separates faster than its own force could push it: its ``W`` is small beside that
+        motion's energy, not beside the little energy it stored — measured 1.02 × the
+        latter on a one-step contact in the 2-D chute.)
 
         Independently of it, every active contact is checked against its own critical
         step (its linearised oscillator: ``2/ω (√(1 + ζ²) − ζ)`` with the contact's
