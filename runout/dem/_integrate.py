@@ -301,7 +301,6 @@ def _update_rows(i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, 
                     wk = wha[row, 2] + 0.5 * (wha[row, 1] + fn) * (wha[row, 0] - delta)
                     er = max(wha[row, 3], en)
                     nsteps_c = wha[row, 4] + 1.0
-                    jn = wha[row, 5] + fn * dt
                 else:
                     vn = vx * nx + vy * ny + vz * nz
                     wk = 0.5 * fn * vn * dt
@@ -311,13 +310,11 @@ def _update_rows(i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, 
                         dp = min(dp / delta, 1.0)
                         wk -= en * dp * dp
                     nsteps_c = 1.0
-                    jn = fn * dt
                 wha[row, 0] = delta
                 wha[row, 1] = fn
                 wha[row, 2] = wk
                 wha[row, 3] = er
                 wha[row, 4] = nsteps_c
-                wha[row, 5] = jn
                 wht[row, 0] = hx
                 wht[row, 1] = hy
                 wht[row, 2] = hz
@@ -377,8 +374,7 @@ def _update_rows(i0, i1, state, pbuf, walls, fpar, ipar, wcount, wfn, bad, red, 
                         # with the normal of its last step
                         vn = v[i, 0] * whn[hq, 0] + v[i, 1] * whn[hq, 1] + v[i, 2] * whn[hq, 2]
                         wk = wha[hq, 2] + 0.5 * wha[hq, 1] * vn * dt
-                        u0 = vn - wha[hq, 5] / mi  # less this contact's impulse
-                        er = max(wha[hq, 3], 0.5 * mi * u0 * u0)
+                        er = max(wha[hq, 3], 0.25 * mi * vn * vn)  # half the outgoing
                         ratio = wk / er
                         if ratio > worst and er < np.inf:
                             worst = ratio

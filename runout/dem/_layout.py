@@ -43,11 +43,11 @@ P_WORST, P_QMAX = 15, 16
 NRP = 17
 # columns of the per-pair state ``pst``: overlap and signed normal force at the last step,
 # and the energy audit of the contact (work done on the particles W, reference energy
-# E_ref, number of steps in contact, normal impulse J = Σ F_n dt)
-PS_DELTA, PS_FN, PS_W, PS_EREF, PS_STEPS, PS_J = 0, 1, 2, 3, 4, 5
-NPS = 6
+# E_ref, number of steps in contact)
+PS_DELTA, PS_FN, PS_W, PS_EREF, PS_STEPS = 0, 1, 2, 3, 4
+NPS = 5
 # columns of the per-wall-slot audit ``wha`` (the same meaning as PS_*)
-NWA = 6
+NWA = 5
 # per-chunk sums of the particle kernel
 R_KT, R_KR, R_PG, R_KPOS = 0, 1, 2, 3
 R_EN, R_ET, R_DD, R_DF = 4, 5, 6, 7  # wall contacts

@@ -61,11 +61,13 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
       (``F_n = 0``, ``δ_n = R_i + R_j − r < 0``). A passive contact does no positive net
       work; when it opens with ``W > elim · E_ref`` it created energy. ``E_ref`` is the
       largest of the incoming ``½ m* v_n²``, the largest elastic energy of the contact
-      and, at the opening, ``½ m* (v_n − J/m*)²`` with ``J = Σ F_n dt`` the contact's own
-      normal impulse: the normal motion the other forces gave the pair (for a binary
-      impact, ``v_n − J/m*`` is the incoming velocity; a contact kicked open within a step
-      by other contacts, as in dense flows, separates much faster than its own force
-      could push it, and its small ``W`` is measured against that motion). A
+      and half the outgoing ``½ m* v_n²`` at the opening. (The last term: a contact
+      kicked open within a step by another contact, as in dense flows, releases its
+      spring over the whole, larger, separation of that step, an exit error of
+      ``½ F_n |δ_{n+1}|`` that is small beside the motion it was kicked with but not
+      beside the little it stored. Halved, it never weakens the check of a binary
+      impact: it exceeds ``E_in`` only when ``K_out > 2 E_in``, i.e. ``W > E_in``, and
+      then ``W > ¼ K_out`` holds.) A
       contact found already overlapping at its first step (``δ_p > 0``: particles added
       or started in contact) is credited with the
       elastic energy it held then, ``E_n (δ_p/δ)²`` (exact for the linear law), which it
@@ -134,10 +136,8 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                     r = math.sqrt(r2)
                     wk = pst[k, 2] + 0.5 * pst[k, 1] * (d0 - (rs - r))
                     vn = ((vi0 - v[j, 0]) * dx + (vi1 - v[j, 1]) * dy + (vi2 - v[j, 2]) * dz) / r
-                    # at the opening, the normal speed the pair leaves with less what this
-                    # contact's impulse gave it: the motion brought by the other forces
-                    u0 = vn - pst[k, 5] * (imi + im[j])
-                    er = max(pst[k, 3], 0.5 * u0 * u0 / (imi + im[j]))
+                    # at the opening, half the normal kinetic energy the pair leaves with
+                    er = max(pst[k, 3], 0.25 * vn * vn / (imi + im[j]))
                     ratio = wk / er
                     if ratio > worst and er < np.inf:  # (inf: voided by a move by hand)
                         worst = ratio
@@ -151,7 +151,7 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                         nen += 1
                     # its history is cleared (an open pair's, cleared when it opened or
                     # made so by the list build, is zero already: not written again)
-                    for a in range(6):
+                    for a in range(5):
                         pst[k, a] = 0.0
                     ht[k, 0] = 0.0
                     ht[k, 1] = 0.0
@@ -271,7 +271,6 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                 wk = pst[k, 2] + 0.5 * (pst[k, 1] + fn) * (d0 - delta)
                 er = max(pst[k, 3], en)
                 ns = pst[k, 4] + 1.0
-                jn = pst[k, 5] + fn * dt
             else:
                 # its first step: the interval before it, from the overlap a step before
                 # (the positions then are x − v dt: exact, also when the normal turns
@@ -289,13 +288,11 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                     dp = min(dp / delta, 1.0)
                     wk -= en * dp * dp
                 ns = 1.0
-                jn = fn * dt
             pst[k, 0] = delta
             pst[k, 1] = fn
             pst[k, 2] = wk
             pst[k, 3] = er
             pst[k, 4] = ns
-            pst[k, 5] = jn
             e_n += en
             e_t += et
             d_dash += dd

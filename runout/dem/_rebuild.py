@@ -23,8 +23,7 @@ def _close_lost(
     """Close the energy audit of the old pairs ``lost`` (in contact at the last step, not in
     the new list): the last interval of their work, ``½ F_{n−1} (δ_{n−1} − δ_n)``, with
     ``δ_n`` from the current positions (minimum image on periodic axes), the reference
-    energy raised to the normal kinetic energy the pair leaves with less what this contact's
-    impulse gave it; the largest ratio
+    energy raised to half the normal kinetic energy the pair leaves with; the largest ratio
     and the first offender go to ``rb`` (``P_*`` columns, new particle numbers).
     """
     n_old = ptr.shape[0] - 1
@@ -59,8 +58,7 @@ def _close_lost(
                 if fixed[j]
                 else (mass[j] if fixed[i] else mass[i] * mass[j] / (mass[i] + mass[j]))
             )
-        u0 = vn - pst[k, 5] / mstar if mstar > 0.0 else 0.0
-        er = max(pst[k, 3], 0.5 * mstar * u0 * u0)
+        er = max(pst[k, 3], 0.25 * mstar * vn * vn)
         if er < np.inf:  # (inf: voided by a move by hand)
             rb[P_WORST] = max(rb[P_WORST], wk / er)
         if elim > 0.0 and wk > elim * er:

@@ -108,8 +108,8 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         spring–dashpot or Hertz contact does no positive net work; when a contact opens
         with ``W`` above this fraction of its reference energy ``E_ref`` (the largest of
         the normal relative kinetic energy ``½ m* v_n²`` at its onset, the largest elastic
-        energy it stored and, at its opening, ``½ m* (v_n − J/m*)²``, ``J`` its own normal
-        impulse: the normal motion the other forces gave the pair), the run stops with
+        energy it stored and half the outgoing ``½ m* v_n²`` at its opening), the run
+        stops with
         :class:`~runout.dem.errors.InstabilityError` (reason ``"contact created
         energy"``). 0 disables the stop. The default 0.5: for an elastic linear contact the
         leapfrog conserves ``K (1 − (ω dt)² φ (1 − φ))`` inside the contact (``φ`` the
@@ -120,11 +120,13 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         ζ = 0 … 0.9 on a wall impact: at most 0.025 at 0.2 × critical, 0.05 at 0.7 ×, and
         0.17–1.24 at 0.9 × critical (where the ζ = 0.2 impact rebounds with e = 1.77).
         The largest ratio so far is :attr:`contact_energy_ratio`. (The last term of
-        ``E_ref`` is the incoming energy again for a binary impact; it matters for a
-        contact kicked open by other contacts within one step, as in dense flows, which
-        separates faster than its own force could push it: its ``W`` is small beside that
-        motion's energy, not beside the little energy it stored — measured 1.02 × the
-        latter on a one-step contact in the 2-D chute.)
+        ``E_ref`` is for a contact kicked open within one step by another contact, as in
+        dense flows: it releases its spring over the whole, larger, separation of that
+        step, an exit error ``½ F_n |δ_{n+1}|`` small beside the motion it was kicked with
+        but not beside the little energy it stored — measured 0.65–1.02 × the latter in
+        the 2-D chute and the coupled runs of ``tests/coupling``. Halved, it never
+        weakens the check of a binary impact: it exceeds ``E_in`` only when
+        ``K_out > 2 E_in``, i.e. ``W > E_in``, and then ``W > ¼ K_out``.)
 
         Independently of it, every active contact is checked against its own critical
         step (its linearised oscillator: ``2/ω (√(1 + ζ²) − ζ)`` with the contact's

@@ -104,10 +104,12 @@ def test_a_blow_up_the_solver_misses_is_classified_silently_wrong():
         assert "energy grew" in row["note"]
 
 
-def test_an_impact_two_steps_long_is_silently_wrong():
-    """At 0.9 × the critical step (stable by the oscillator's limit) the contact lasts two
-    steps and the sphere rebounds faster than it came (measured e = 1.77, exact 0.53)."""
+def test_an_impact_two_steps_long_is_detected():
+    """At 0.9 × the critical step (stable by the oscillator's limit) the contact lasts one
+    step and the sphere would rebound faster than it came (e = 1.77, exact 0.53; the bench
+    called it silently wrong): the DEM's per-contact energy audit now stops the run when
+    the contact opens (its normal force did 0.98 × the incoming energy of work)."""
     row = run_trial(linear_impact_trial(0.9), repeat=1)
-    assert row["status"] == "silently-wrong"
-    assert "energy created" in row["note"]
+    assert row["status"] == "detected-unstable"
+    assert "contact created energy" in row["note"]
     assert row["steps"] <= 6
