@@ -41,12 +41,16 @@ P_NSTEP, P_SI, P_SJ, P_SQ = 5, 6, 7, 8
 P_NEN, P_EI, P_EJ, P_EW, P_EREF, P_ESTEPS = 9, 10, 11, 12, 13, 14
 P_WORST, P_QMAX = 15, 16
 NRP = 17
-# columns of the per-pair state ``pst``: overlap and signed normal force at the last step,
-# and the energy audit of the contact (work done on the particles W, reference energy
-# E_ref, number of steps in contact)
-PS_DELTA, PS_FN, PS_W, PS_EREF, PS_STEPS = 0, 1, 2, 3, 4
-NPS = 5
-# columns of the per-wall-slot audit ``wha`` (the same meaning as PS_*)
+# columns of the per-pair state ``pst``: overlap and signed normal force at the last step
+PS_DELTA, PS_FN = 0, 1
+NPS = 2
+# columns of the per-pair energy audit ``pau`` (read and written for contacts only, kept
+# apart from ``pst`` so that the open pairs of the list touch no more memory): work done
+# on the particles W, reference energy E_ref, number of steps in contact
+PA_W, PA_EREF, PA_STEPS = 0, 1, 2
+NPA = 3
+# columns of the per-wall-slot audit ``wha``: overlap, normal force, then the PA_* columns
+# shifted by two (W, E_ref, steps)
 NWA = 5
 # per-chunk sums of the particle kernel
 R_KT, R_KR, R_PG, R_KPOS = 0, 1, 2, 3

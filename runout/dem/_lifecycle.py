@@ -452,6 +452,7 @@ class ParticleLifecycle:
         self._ht = self._ht[sel]
         self._hr = self._hr[sel]
         self._pst = self._pst[sel]
+        self._pau = self._pau[sel]
         self._p.take(np.flatnonzero(keep))
         if self._grid is not None:
             box, nc, cell_start, cell_particles, n_grid, _ = self._grid

@@ -39,9 +39,10 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
     """Forces of the pairs of rows ``i0 <= i < i1`` of the half list.
 
     Sums into the force buffer ``fb[i]`` (force, torque) and the chunk's totals
-    ``red[0:5]``; ``pst[k] = (overlap, normal force, W, E_ref, steps)`` of pair ``k``
-    (``PS_*`` columns). The branch vector of pair ``k`` is ``x_i − x_j + shtab[psh[k]]``
-    (its periodic image, fixed between rebuilds:
+    ``red[0:5]``; ``pst[k] = (overlap, normal force)`` of pair ``k`` and its energy
+    audit ``pau[k] = (W, E_ref, steps)`` (``PS_*``, ``PA_*`` columns). The branch vector
+    of pair ``k`` is ``x_i − x_j + shtab[psh[k]]`` (its periodic image, fixed between
+    rebuilds:
     :func:`runout.dem.neighbours.scan_pairs`). ``state``, ``pairs``: the particle and the
     pair arrays (:func:`runout.dem.engine.advance`).
 
@@ -74,7 +75,7 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
       may give back. ``elim = 0`` disables the audit's stop (the largest ratio is still kept).
     """
     x, v, w, rad, mat = state[0], state[1], state[2], state[3], state[9]  # KERNEL_FIELDS
-    ptr, nbr, psh, ht, hr, pst = pairs
+    ptr, nbr, psh, ht, hr, pst, pau = pairs
     e_n = 0.0
     e_t = 0.0
     d_dash = 0.0
@@ -134,10 +135,10 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                 if d0 > 0.0:
                     # the contact opened in this step: the last interval of its work
                     r = math.sqrt(r2)
-                    wk = pst[k, 2] + 0.5 * pst[k, 1] * (d0 - (rs - r))
+                    wk = pau[k, 0] + 0.5 * pst[k, 1] * (d0 - (rs - r))
                     vn = ((vi0 - v[j, 0]) * dx + (vi1 - v[j, 1]) * dy + (vi2 - v[j, 2]) * dz) / r
                     # at the opening, half the normal kinetic energy the pair leaves with
-                    er = max(pst[k, 3], 0.25 * vn * vn / (imi + im[j]))
+                    er = max(pau[k, 1], 0.25 * vn * vn / (imi + im[j]))
                     ratio = wk / er
                     if ratio > worst and er < np.inf:  # (inf: voided by a move by hand)
                         worst = ratio
@@ -147,12 +148,15 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                             e_j = np.int64(j)
                             e_w = wk
                             e_ref = er
-                            e_steps = pst[k, 4]
+                            e_steps = pau[k, 2]
                         nen += 1
                     # its history is cleared (an open pair's, cleared when it opened or
                     # made so by the list build, is zero already: not written again)
-                    for a in range(5):
-                        pst[k, a] = 0.0
+                    pst[k, 0] = 0.0
+                    pst[k, 1] = 0.0
+                    pau[k, 0] = 0.0
+                    pau[k, 1] = 0.0
+                    pau[k, 2] = 0.0
                     ht[k, 0] = 0.0
                     ht[k, 1] = 0.0
                     ht[k, 2] = 0.0
@@ -268,9 +272,9 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                 nstep += 1
             d0 = pst[k, 0]
             if d0 > 0.0:
-                wk = pst[k, 2] + 0.5 * (pst[k, 1] + fn) * (d0 - delta)
-                er = max(pst[k, 3], en)
-                ns = pst[k, 4] + 1.0
+                wk = pau[k, 0] + 0.5 * (pst[k, 1] + fn) * (d0 - delta)
+                er = max(pau[k, 1], en)
+                ns = pau[k, 2] + 1.0
             else:
                 # its first step: the interval before it, from the overlap a step before
                 # (the positions then are x − v dt: exact, also when the normal turns
@@ -290,9 +294,9 @@ def _pair_rows(i0, i1, state, im, ia, pairs, shtab, fb, pp, dt, olim, elim, roll
                 ns = 1.0
             pst[k, 0] = delta
             pst[k, 1] = fn
-            pst[k, 2] = wk
-            pst[k, 3] = er
-            pst[k, 4] = ns
+            pau[k, 0] = wk
+            pau[k, 1] = er
+            pau[k, 2] = ns
             e_n += en
             e_t += et
             d_dash += dd

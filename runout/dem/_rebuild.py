@@ -12,13 +12,13 @@ import math
 import numpy as np
 from numba import njit
 
-from runout.dem._layout import NPS, P_EI, P_EJ, P_EREF, P_ESTEPS, P_EW, P_NEN, P_WORST
+from runout.dem._layout import NPA, NPS, P_EI, P_EJ, P_EREF, P_ESTEPS, P_EW, P_NEN, P_WORST
 from runout.dem.neighbours import build_grid_box, scan_pairs, transfer_history, wrap_positions
 
 
 @njit(cache=True, error_model="numpy")
 def _close_lost(
-    lost, ptr, nbr, pst, new_of_old, x, v, rad, mass, fixed, length, periodic, elim, rb
+    lost, ptr, nbr, pst, pau, new_of_old, x, v, rad, mass, fixed, length, periodic, elim, rb
 ):
     """Close the energy audit of the old pairs ``lost`` (in contact at the last step, not in
     the new list): the last interval of their work, ``½ F_{n−1} (δ_{n−1} − δ_n)``, with
@@ -49,7 +49,7 @@ def _close_lost(
             dv += (v[i, a] - v[j, a]) * d
         r = math.sqrt(r2)
         dnew = rad[i] + rad[j] - r
-        wk = pst[k, 2] + 0.5 * pst[k, 1] * (pst[k, 0] - dnew)
+        wk = pau[k, 0] + 0.5 * pst[k, 1] * (pst[k, 0] - dnew)
         vn = dv / r
         mstar = 0.0
         if not (fixed[i] and fixed[j]):
@@ -58,7 +58,7 @@ def _close_lost(
                 if fixed[j]
                 else (mass[j] if fixed[i] else mass[i] * mass[j] / (mass[i] + mass[j]))
             )
-        er = max(pst[k, 3], 0.25 * mstar * vn * vn)
+        er = max(pau[k, 1], 0.25 * mstar * vn * vn)
         if er < np.inf:  # (inf: voided by a move by hand)
             rb[P_WORST] = max(rb[P_WORST], wk / er)
         if elim > 0.0 and wk > elim * er:
@@ -67,7 +67,7 @@ def _close_lost(
                 rb[P_EJ] = j
                 rb[P_EW] = wk
                 rb[P_EREF] = er
-                rb[P_ESTEPS] = pst[k, 4]
+                rb[P_ESTEPS] = pau[k, 2]
             rb[P_NEN] += 1.0
 
 
@@ -95,7 +95,7 @@ def _rebuild(state, pairs, renum, lo, length, periodic, skin, sort, par, elim, r
     limit).
     """
     x, rad, fixed, image, xb = state[0], state[3], state[8], state[10], state[11]  # KERNEL_FIELDS
-    ptr, nbr, ht, hr, pst = pairs[0], pairs[1], pairs[3], pairs[4], pairs[5]
+    ptr, nbr, ht, hr, pst, pau = pairs[0], pairs[1], pairs[3], pairs[4], pairs[5], pairs[6]
     n = x.shape[0]
     wrap_positions(x, image, lo, length, periodic)
     nc, cell_of, cell_start, cell_particles, box = build_grid_box(
@@ -114,17 +114,20 @@ def _rebuild(state, pairs, renum, lo, length, periodic, skin, sort, par, elim, r
     nht = np.empty((np_, 3))
     nhr = np.empty((np_, 3))
     npst = np.empty((np_, NPS))
+    npau = np.empty((np_, NPA))
     lost = np.empty(nbr.shape[0], dtype=np.int64)
-    nlost = transfer_history(ptr, nbr, ht, hr, pst, new_of_old, nptr, nnbr, nht, nhr, npst, lost)
+    nlost = transfer_history(
+        ptr, nbr, ht, hr, pst, pau, new_of_old, nptr, nnbr, nht, nhr, npst, npau, lost
+    )
     if nlost > 0:
-        _close_lost(lost[:nlost], ptr, nbr, pst, new_of_old, x, state[1], rad, state[4], fixed,
+        _close_lost(lost[:nlost], ptr, nbr, pst, pau, new_of_old, x, state[1], rad, state[4], fixed,
                     length, periodic, elim, rb)  # fmt: skip
     for i in range(n):
         xb[i, 0] = x[i, 0]
         xb[i, 1] = x[i, 1]
         xb[i, 2] = x[i, 2]
     return (
-        (nptr, nnbr, npsh, nht, nhr, npst),
+        (nptr, nnbr, npsh, nht, nhr, npst, npau),
         np.zeros(0, dtype=np.int64),
         (box, nc, cell_start, cell_particles),
     )

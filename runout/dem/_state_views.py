@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from runout.dem._layout import PS_DELTA, PS_EREF, PS_STEPS
+from runout.dem._layout import PA_EREF, PA_STEPS, PS_DELTA
 from runout.dem._lifecycle import _as_points
 
 __all__ = ["StateViews"]
@@ -44,9 +44,9 @@ class StateViews:
         self._grid_ok = False
         # a move by hand is no work of the contacts in progress: their energy audit is void
         # (E_ref = inf: never judged; the audit of a contact that starts later is kept)
-        self._pst[self._pst[:, PS_DELTA] > 0.0, PS_EREF] = np.inf
+        self._pau[self._pst[:, PS_DELTA] > 0.0, PA_EREF] = np.inf
         wha = self._p.wha
-        wha[wha[..., PS_STEPS] > 0.0, PS_EREF] = np.inf
+        wha[wha[..., 2 + PA_STEPS] > 0.0, 2 + PA_EREF] = np.inf
 
     @property
     def unwrapped_positions(self) -> np.ndarray:

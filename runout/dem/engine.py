@@ -149,9 +149,10 @@ def advance(
     fixed, mat, image, xb, ufl, fext, pe, order)``
     (:meth:`runout.dem.state.ParticleState.kernel_arrays`); ``order[i]`` is the particle id
     of row ``i``. ``pairs``: the half Verlet list and its
-    per-pair arrays, ``(ptr, nbr, psh, ht, hr, pst)`` (CSR rows, neighbours, periodic image
-    codes, tangential springs, rolling angles, and ``pst``: overlap, normal force and the
-    energy audit of the contact, ``PS_*`` columns of :mod:`runout.dem._layout`). ``renum``: the
+    per-pair arrays, ``(ptr, nbr, psh, ht, hr, pst, pau)`` (CSR rows, neighbours, periodic
+    image codes, tangential springs, rolling angles, overlap and normal force, and the
+    energy audit of the contact: ``PS_*``, ``PA_*`` columns of :mod:`runout.dem._layout`).
+    ``renum``: the
     new row of every old row when the caller renumbered the particles since the last list
     was built (empty: none).
 

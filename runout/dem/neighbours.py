@@ -463,8 +463,8 @@ def transpose(ptr, nbr, n):
 
 @njit(cache=True, error_model="numpy")
 def transfer_history(
-    old_ptr, old_nbr, old_ht, old_hr, old_pst, new_of_old, new_ptr, new_nbr, new_ht, new_hr,
-    new_pst, lost,
+    old_ptr, old_nbr, old_ht, old_hr, old_pst, old_pau, new_of_old, new_ptr, new_nbr, new_ht,
+    new_hr, new_pst, new_pau, lost,
 ):  # fmt: skip
     """Carry the per-pair histories of the pairs present in both lists over to the new one.
 
@@ -475,14 +475,15 @@ def transfer_history(
         (particles added since).
     old_ht, old_hr : float64[npairs_old, 3]
         Tangential springs and rolling angles of the old pairs.
-    old_pst : float64[npairs_old, NPS]
-        Their state at the last step (overlap, normal force and the energy audit, ``PS_*``
-        columns of :mod:`runout.dem._layout`; overlap 0 for an open pair).
+    old_pst, old_pau : float64 arrays
+        Their state at the last step (overlap and normal force, ``PS_*`` columns of
+        :mod:`runout.dem._layout`, overlap 0 for an open pair) and their energy audit
+        (``PA_*``).
     new_of_old : int64[N]
         New number of every old particle (the identity when they were not re-sorted).
     new_ptr, new_nbr : int64 arrays
         The new half list (rows ascending).
-    new_ht, new_hr, new_pst : float64 arrays
+    new_ht, new_hr, new_pst, new_pau : float64 arrays
         Filled: the history of a pair found in both lists, zero otherwise.
     lost : int64[npairs_old]
         Filled: the old pairs in contact at the last step that are not in the new list
@@ -498,7 +499,9 @@ def transfer_history(
     new_ht[:, :] = 0.0
     new_hr[:, :] = 0.0
     new_pst[:, :] = 0.0
+    new_pau[:, :] = 0.0
     nps = new_pst.shape[1]
+    npa = new_pau.shape[1]
     nlost = 0
     roll = old_hr.shape[0] > 0 and new_hr.shape[0] > 0
     for i in range(nold):
@@ -529,6 +532,8 @@ def transfer_history(
                                 new_hr[q, c] = sign * old_hr[k, c]
                         for c in range(nps):
                             new_pst[q, c] = old_pst[k, c]
+                        for c in range(npa):
+                            new_pau[q, c] = old_pau[k, c]
                     break
             if not found and old_pst[k, 0] > 0.0:
                 lost[nlost] = k

@@ -31,6 +31,7 @@ from runout.dem._layout import (
     F_QMAX,
     F_WORST,
     NFPAR,
+    NPA,
     NPS,
     NWA,
     RENUMBER,
@@ -264,8 +265,8 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         self._ht = np.zeros((0, 3))
         self._hr = np.zeros((0, 3))
         self._psh = np.zeros(0, dtype=np.int8)  # periodic image of each pair
-        # overlap, normal force and energy audit of each pair (PS_* columns)
-        self._pst = np.zeros((0, NPS))
+        self._pst = np.zeros((0, NPS))  # overlap and normal force of each pair (PS_*)
+        self._pau = np.zeros((0, NPA))  # energy audit of each pair (PA_*)
         self._materials: list[Material] = []
         self._walls: list[Wall] = []
         self._wall_mats: list[Material] = []
@@ -324,7 +325,7 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
 
     def _pairs(self) -> tuple[np.ndarray, ...]:
         """The per-pair arrays of the half list (CSR), in the internal numbering."""
-        return (self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst)
+        return (self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst, self._pau)
 
     def _run_kernel(self, nsteps, p, pairs, fpar, ipar, ebuf, wimp, winst, wpeak, status, offset=0):
         """:func:`engine.advance` for ``nsteps`` steps of the state ``p``.
@@ -443,7 +444,7 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
             self._status,
             offset,
         )
-        self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst = pairs
+        self._ptr, self._nbr, self._psh, self._ht, self._hr, self._pst, self._pau = pairs
         if self._last_grid is not None:
             g = self._last_grid
             self._grid = (*g, float(self._p.rad[: g[4]].max()) if g[4] else 0.0)
