@@ -108,7 +108,8 @@ def test_an_impact_two_steps_long_is_detected():
     """At 0.9 × the critical step (stable by the oscillator's limit) the contact lasts one
     step and the sphere would rebound faster than it came (e = 1.77, exact 0.53; the bench
     called it silently wrong): the DEM's per-contact energy audit now stops the run when
-    the contact opens (its normal force did 0.98 × the incoming energy of work)."""
+    the contact opens (measured: its normal force did 2.1 × the incoming kinetic energy of
+    work, 0.98 × its reference energy, the elastic energy of its one step)."""
     row = run_trial(linear_impact_trial(0.9), repeat=1)
     assert row["status"] == "detected-unstable"
     assert "contact created energy" in row["note"]
