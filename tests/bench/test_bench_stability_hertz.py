@@ -63,8 +63,9 @@ def test_every_status_is_a_class_and_the_stable_region_reaches_a_quarter_of_the_
 def test_nothing_passes_as_stable_beyond_1_5_times_the_limit(hertz_map):
     beyond = [r for r in hertz_map if r["dt_over_limit"] >= 1.5 - 1e-9]
     assert beyond and all(r["status"] != "stable" for r in beyond)
-    # far past it the DEM stops the run itself
-    assert all(r["status"] == "detected-unstable" for r in beyond if r["dt_over_limit"] >= 3.0)
+    # past it the DEM stops the run itself: the contact's own step check (its tangent
+    # stiffness at the current overlap) at the first step in contact
+    assert all(r["status"] == "detected-unstable" for r in beyond)
 
 
 @pytest.mark.xfail(
@@ -80,10 +81,14 @@ def test_stable_at_half_the_limit(hertz_map):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: silently wrong at 0.5 x the derived limit (e = 1.0194), 1.5 x "
-    "(e = 7.88) and 2 x (e = 17.2) at every speed -- the DEM's energy-growth check stops "
-    "runs only from 3 x -- and at the solver's own critical (Rayleigh) step at 1 m/s "
-    "(0.407 x the limit, e = 1.014)",
+    reason="measured: with the DEM's per-contact checks every run from 0.9 x the derived "
+    "limit on stops (0.9 x: 'contact created energy' at step 3; 1.1 x and beyond: 'contact "
+    "past its critical step' at step 2); left silently wrong are the elastic impacts with 3 "
+    "to 5 steps per contact: 0.5 x the limit (e = 1.019, +3.9 % of the impact energy, at "
+    "every speed) and the solver's own critical (Rayleigh) step at 1 m/s (0.407 x, e = "
+    "1.014) and 10 m/s (0.646 x, e = 1.033): the leapfrog's error, above the map's 2 % "
+    "but far below the audit's 50 % of the contact's reference energy (correct runs reach "
+    "0.135 of it)",
 )
 def test_hertz_silently_wrong_class_is_empty(hertz_map):
     assert not [r for r in hertz_map if r["status"] == "silently-wrong"]
