@@ -104,11 +104,12 @@ def test_bingham_slump_comes_to_rest_statically_admissible(bingham_slump):
     strict=True,
     reason="at rest at 71.7 s, 2.6 times t95 = 27.6 s (dx = 5 cm): from 25 s to 70 s the "
     "front still advances 9.10 -> 9.65 m; after 47 s the cells move below 1 mm/s but "
-    "thicknesses still change by 1-3 cm per 5 s: mass crosses faces of held or nearly held cells through HLL's "
-    "diffusive flux. Tried: upwind advective mass flux on faces whose step the yield stress "
-    "holds (no diffusion there): 77.9 s, 2.78 x t95 (the crossing is on faces it does not "
-    "hold); locking every face between two held cells: 66.3 s, 2.51 x, but the deposit "
-    "then holds 1.18 x what the yield stress can (cell and face balances disagree)",
+    "thicknesses still change by 1-3 cm per 5 s: mass crosses faces of held or nearly "
+    "held cells through HLL's diffusive flux. Tried: upwind advective mass flux on faces "
+    "whose step the yield stress holds (no diffusion there): 77.9 s, 2.78 x t95 (the "
+    "crossing is on faces it does not hold); locking every face between two held cells: "
+    "66.3 s, 2.51 x, but the deposit then holds 1.18 x what the yield stress can (cell and "
+    "face balances disagree)",
 )
 def test_bingham_slump_comes_to_rest_within_twice_its_front_time(bingham_slump):
     _, _, end, t95, *_ = bingham_slump
