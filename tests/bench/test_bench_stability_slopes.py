@@ -64,7 +64,13 @@ def test_yield_criteria_stop_the_release(slope_map):
     "point the release can reach (Newtonian 80°: 1.2 cm of material 3.24 m above it; "
     "Bagnold, Johnson, Bingham, Chen, Quadratic on 80°, Bagnold, Newtonian, Chen, "
     "Quadratic on 60°→flat: 1.0-5.2 cm, 0.29-1.46 m above); both shrink with the cells "
-    "(80°, 0.5 and 0.25 m cells: 1.57 x and 1.15 x; Newtonian 1.28 m and 0.54 m above)",
+    "(80°, 0.5 and 0.25 m cells: 1.57 x and 1.15 x; Newtonian 1.28 m and 0.54 m above). "
+    "Traced: the tail cell's momentum update is exact (gain 0.2996 m/s a step against "
+    "g sinθ dt = 0.3021), its material stays at the cell's centre 0.36 s too long; the "
+    "creep is HLL's diffusion of depth on bed-parallel faces (Newtonian 80°, 18 s: every "
+    "velocity downslope, every face flux upslope, diffusion -619 against a central +17.5 "
+    "× 1e-6 m²/s); a clamp of that diffusion (branch steep-diag) fixes the creep rows but "
+    "moves 176 of 476 arrays of benchmarks/field_comparison.py: not yet validated",
 )
 def test_slope_silently_wrong_class_is_empty(slope_map):
     assert not [r for r in slope_map if r["status"] == "silently-wrong"]
