@@ -22,6 +22,16 @@ ODE (the scaled problem is speed-independent too). The solver's global critical 
 for Hertz contacts is instead the Rayleigh step ``π R √(ρ/G) / (0.1631 ν + 0.8766)``
 (:meth:`runout.dem.Simulation.critical_time_step`), independent of the speed.
 
+The resolution limit. Stable is not accurate here: the leapfrog's rebound gains energy
+roughly as ``(ω_max dt)²``, and ``e² − e_exact²`` passes +0.02 of the impact's energy at
+``ω_max dt`` = 0.38–0.40 for restitution 0.7 (the worst measured; 0.6–0.7 elastic, where
+the stability limit is 2) — so the solver also holds every Hertz contact to
+``ω dt ≤ 4.030/N`` at its overlap, ``N`` = ``hertz_steps_per_contact`` (default 12,
+``dt ≤ t_c/12`` for the elastic impact; see :mod:`runout.dem._critical`), and stops the
+run past it. That is ``dt_res = 4.030 / (N ω_max)``, drawn on the map; before this check
+the runs between it and about 0.9 × the stability limit finished silently wrong (48 of
+224: e = 1.013–1.033 elastic, 0.523–0.674 against 0.5 damped).
+
 A run is *detected-unstable* if it raised :class:`runout.dem.InstabilityError`;
 *silently-wrong* if it finished but broke one of these checks:
 
@@ -47,12 +57,19 @@ from typing import Any
 
 import numpy as np
 
+from runout.dem._critical import (
+    HERTZ_OMEGA_CONTACT_TIME,
+    HERTZ_STEPS_PER_CONTACT,
+    HERTZ_TIME_INTEGRAL,
+)
+
 __all__ = ["HERTZ_LIMIT_FRACTION", "draw_hertz_map", "hertz_limits", "hertz_stability_map"]
 
 RADIUS, DENSITY = 0.01, 2800.0
+DEFAULT_STEPS = HERTZ_STEPS_PER_CONTACT
 ENERGY_TOLERANCE = 0.02  # of the impact's kinetic energy
 CONTACT_TIME_FACTOR = 1.25
-_I = 1.47163759  # ∫₀¹ (1 − x^{5/2})^{-1/2} dx (checked by quad in hertz_limits' test)
+_I = HERTZ_TIME_INTEGRAL  # ∫₀¹ (1 − x^{5/2})^{-1/2} dx (checked by quad in hertz_limits' test)
 #: the elastic limit over the exact contact time, 1 / (I √(15/8))
 HERTZ_LIMIT_FRACTION = 1.0 / (_I * math.sqrt(15.0 / 8.0))
 
@@ -114,7 +131,9 @@ def hertz_limits(speed: float, restitution: float = 1.0) -> dict[str, float]:
     -------
     dict
         ``delta_max`` (m), ``k_max`` (N/m), ``zeta`` (the local damping ratio ``α/√6``),
-        ``dt_limit`` (s), ``contact_time`` (s, exact: the ODE), ``contact_time_hertz``
+        ``dt_limit`` (s), ``dt_resolution`` (s, the solver's resolution limit at its
+        default ``hertz_steps_per_contact``), ``contact_time`` (s, exact: the ODE),
+        ``contact_time_hertz``
         (s, ``2.87 (m²/(R E*² v))^{1/5}``), ``restitution_exact``, ``rayleigh`` (s,
         the solver's critical step).
     """
@@ -135,6 +154,7 @@ def hertz_limits(speed: float, restitution: float = 1.0) -> dict[str, float]:
         "k_max": kmax,
         "zeta": zeta,
         "dt_limit": dt_limit,
+        "dt_resolution": HERTZ_OMEGA_CONTACT_TIME / (DEFAULT_STEPS * math.sqrt(kmax / m)),
         "contact_time": s_c * d_el / speed,
         "contact_time_hertz": 2.87 * (m * m / (RADIUS * estar**2 * speed)) ** 0.2,
         "restitution_exact": e,
@@ -277,6 +297,8 @@ def draw_hertz_map(rows: list[dict], path: str | Path) -> list[Path]:
                 label="derived limit, 2/ω(k_max)")  # fmt: skip
         ax.plot(speeds, [lm["rayleigh"] / lm["contact_time"] for lm in lims], "k--", lw=1.0,
                 label="solver's critical step (Rayleigh)")  # fmt: skip
+        ax.plot(speeds, [lm["dt_resolution"] / lm["contact_time"] for lm in lims], "k:",
+                lw=1.2, label=f"resolution limit ({DEFAULT_STEPS:g} steps)")  # fmt: skip
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("impact speed (m/s)")

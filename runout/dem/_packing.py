@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from runout.dem._critical import step_coefficient
 from runout.dem.materials import (
+    LAW_HERTZ,
     NPARAM,
     HertzMindlin,
     LinearSpringDashpot,
@@ -47,7 +49,7 @@ class Packing:
         for a, ma in enumerate(self._materials):
             for b, mb in enumerate(self._materials):
                 pp[a, b] = pair_parameters(ma, mb)
-        self._pp = pp
+        self._pp = self._resolve_hertz(pp)
         self._pack_wall_params()
 
     def _pack_wall_params(self):
@@ -60,7 +62,16 @@ class Packing:
         if not self._materials:
             for w, mw in enumerate(self._wall_mats):
                 wpp[0, w] = wall_parameters(mw, mw)
-        self._wpp = wpp
+        self._wpp = self._resolve_hertz(wpp)
+
+    def _resolve_hertz(self, table: np.ndarray) -> np.ndarray:
+        """Slot 14 of the Hertz rows with the resolution limit of
+        ``hertz_steps_per_contact`` (:func:`runout.dem._critical.step_coefficient`)."""
+        flat = table.reshape(-1, NPARAM)
+        for p in flat:
+            if p[0] == LAW_HERTZ:
+                p[14] = step_coefficient(False, p[1], p[2], p[3], self._hertz_steps)
+        return table
 
     def _pack_walls(self):
         nw = len(self._walls)

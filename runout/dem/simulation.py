@@ -17,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from runout.dem import engine
+from runout.dem._critical import HERTZ_STEPS_PER_CONTACT, hertz_resolution_limit
 from runout.dem._energy_ledger import EnergyLedger
 from runout.dem._layout import (
     CONTACT_ENERGY,
@@ -43,7 +44,7 @@ from runout.dem._state_views import StateViews
 from runout.dem._timestep import TimeStep
 from runout.dem.errors import InstabilityError
 from runout.dem.fluid import Fluid
-from runout.dem.materials import Material
+from runout.dem.materials import LAW_HERTZ, Material
 from runout.dem.state import ParticleState
 from runout.dem.walls import Wall
 
@@ -133,11 +134,28 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         step (its linearised oscillator: ``2/ω (√(1 + ζ²) − ζ)`` with the contact's
         effective mass and, for a Hertz contact, the tangent stiffness
         ``2 E* √(R* δ)`` at its overlap, :mod:`runout.dem._critical`): a contact past it
-        stops the run (reason ``"contact past its critical step"``). This matters only
-        with ``allow_unstable`` (a fixed ``dt`` above :meth:`critical_time_step`, which is
-        taken over the lightest particles): such a run stops when a contact that forms is
-        past its limit, and runs when the light particles never touch. The largest
-        ``dt/dt_c`` so far is :attr:`contact_step_ratio`.
+        stops the run (reason ``"contact past its critical step"``). For the stability
+        limit this matters only with ``allow_unstable`` (a fixed ``dt`` above
+        :meth:`critical_time_step`, which is taken over the lightest particles): such a
+        run stops when a contact that forms is past its limit, and runs when the light
+        particles never touch. The largest ``dt/dt_c`` so far is
+        :attr:`contact_step_ratio`.
+    hertz_steps_per_contact : float
+        Hertz contacts are also held to a resolution limit, reached within the stability
+        limit and with the default ``dt_fraction`` too when impacts are fast or grains
+        soft: a Hertz contact whose ``ω dt`` (``ω² = 2 E* √(R* δ)/m*`` at its overlap)
+        exceeds ``4.030 / hertz_steps_per_contact`` stops the run (reason ``"contact past
+        its critical step"``; ``4.030 = ω_max t_c`` of an elastic impact at any speed, so
+        this is the fewest steps an elastic impact of that contact may take, the
+        ``fraction_h`` of LIGGGHTS's ``check/timestep/gran`` inverted). Below it the
+        leapfrog's rebound energy error ``e² − e_exact²`` stays under 0.02 of the impact's
+        energy at restitution 0.1 … 1 (at 5–11 steps per contact it reached +0.02 … +0.20
+        unnoticed; :mod:`runout.dem._critical`). With the default ``dt = 0.2 ×`` the
+        Rayleigh step it binds on a rigid wall at impact speeds of 1.3–1.4 % of the shear
+        wave speed ``√(G/ρ)`` (37 m/s for glass, 0.5 m/s for grains softened to
+        E = 10 MPa), between two equal grains at twice that: lower ``dt_fraction`` (the
+        message gives an upper bound) or, to accept the error, lower this. 0: the
+        stability limit only.
     parallel : bool, optional
         Use the multi-threaded kernels (Numba ``prange``, as many threads as
         ``numba.get_num_threads()``). None: when there are at least
@@ -175,6 +193,7 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         overlap_limit: float = 0.25,
         energy_growth_limit: float = 1e3,
         contact_energy_limit: float = 0.5,
+        hertz_steps_per_contact: float = HERTZ_STEPS_PER_CONTACT,
         parallel: bool | None = None,
         spatial_sort: bool | None = None,
     ):
@@ -199,6 +218,7 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
         self._fpar[15] = overlap_limit
         self._fpar[16] = energy_growth_limit
         self.contact_energy_limit = contact_energy_limit
+        self._hertz_steps = self._checked_hertz_steps(hertz_steps_per_contact)
         self._fpar[F_WORST] = -math.inf
         self.dt_fraction = dt_fraction
         self.allow_unstable = bool(allow_unstable)
@@ -483,8 +503,20 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
             where += (
                 f": dt is {ratio:.4g} × this contact's own critical step (its linearised "
                 "oscillator, the effective mass of the pair and, for Hertz, the stiffness at "
-                "its overlap)"
+                "its overlap"
             )
+            if self._materials and self._materials[0].law == LAW_HERTZ and self._hertz_steps:
+                where += (
+                    ", or the resolution limit of hertz_steps_per_contact = "
+                    f"{self._hertz_steps:g} if smaller: ω dt ≤ "
+                    f"{hertz_resolution_limit(self._hertz_steps):.3g}); dt must come "
+                    f"below {self._fpar[0] / ratio:.4g} s (dt_fraction "
+                    f"{self._fpar[0] / ratio / self.critical_time_step():.3g}) and lower "
+                    "still if the overlap, and with it the stiffness, was still growing "
+                    "(the check stops at the first step past the limit)"
+                )
+            else:
+                where += ")"
         elif code == CONTACT_ENERGY:
             w, eref, nst = self._fpar[F_DW], self._fpar[F_DEREF], int(self._fpar[F_DSTEPS])
             details.update(energy_created=w, reference_energy=eref, contact_steps=nst)
@@ -518,6 +550,22 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
             raise ValueError(f"contact_energy_limit must be >= 0, got {value!r}")
         self._fpar[F_ELIM] = float(value)
 
+    @staticmethod
+    def _checked_hertz_steps(value: float) -> float:
+        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+            raise ValueError(f"hertz_steps_per_contact must be >= 0, got {value!r}")
+        return float(value)
+
+    @property
+    def hertz_steps_per_contact(self) -> float:
+        """The Hertz contacts' resolution limit (the keyword of the same name; 0: off)."""
+        return self._hertz_steps
+
+    @hertz_steps_per_contact.setter
+    def hertz_steps_per_contact(self, value: float) -> None:
+        self._hertz_steps = self._checked_hertz_steps(value)
+        self._pack_materials()
+
     @property
     def contact_energy_ratio(self) -> float:
         """The largest ``W/E_ref`` of a contact that has opened so far (``−inf``: none).
@@ -532,7 +580,8 @@ class Simulation(ParticleLifecycle, StateViews, Packing, TimeStep, EnergyLedger,
     @property
     def contact_step_ratio(self) -> float:
         """The largest ``dt/dt_c`` of an active contact so far (0: none), ``dt_c`` the
-        contact's own critical step (see ``contact_energy_limit``)."""
+        contact's own critical step (see ``contact_energy_limit``; for a Hertz contact the
+        resolution limit of ``hertz_steps_per_contact`` where it is smaller)."""
         return math.sqrt(float(self._fpar[F_QMAX]))
 
     def step(self, n: int = 1) -> None:

@@ -27,7 +27,9 @@ SPEEDS = (0.01, 1.0, 30.0)
 
 @pytest.fixture(scope="module")
 def hertz_map():
-    return hertz_stability_map(speeds=SPEEDS, fractions=(0.1, 0.25, 0.5, 1.5, 2.0, 3.0))
+    # 0.4-0.75 x the limit and the Rayleigh step: silently wrong before the resolution limit
+    return hertz_stability_map(speeds=SPEEDS, fractions=(0.1, 0.25, 0.4, 0.5, 0.75, 1.5, 2.0, 3.0),
+                               restitutions=(1.0, 0.5))  # fmt: skip
 
 
 def test_the_limit_is_a_fixed_fraction_of_the_contact_time():
@@ -53,14 +55,22 @@ def test_the_solver_measures_the_exact_contact_time_and_restitution():
     assert damped["dt_limit"] < hertz_limits(1.0)["dt_limit"]
 
 
-def test_every_status_is_a_class_and_the_stable_region_reaches_a_quarter_of_the_limit(hertz_map):
-    assert {r["status"] for r in hertz_map} <= CLASSES
-    for v in SPEEDS:
-        mine = [r for r in hertz_map if r["speed"] == v and r["dt_source"] == "limit"]
-        assert all(r["status"] == "stable" for r in mine if r["dt_over_limit"] <= 0.25), mine
+def test_every_status_is_a_class_and_the_stable_region_reaches_the_resolution_limit():
+    """Just inside the solver's resolution limit every impact is stable, just outside it
+    the run stops at the contact's first step past it, at every speed and restitution."""
+    for e in (1.0, 0.5):
+        for v in SPEEDS:
+            lim = hertz_limits(v, e)
+            edge = lim["dt_resolution"] / lim["dt_limit"]
+            inside = classify_hertz_impact(v, 0.9 * edge, e)
+            outside = classify_hertz_impact(v, 1.1 * edge, e)
+            assert inside["status"] == "stable", inside
+            assert outside["status"] == "detected-unstable", outside
+            assert "contact past its critical step" in outside["note"]
 
 
 def test_nothing_passes_as_stable_beyond_1_5_times_the_limit(hertz_map):
+    assert {r["status"] for r in hertz_map} <= CLASSES
     beyond = [r for r in hertz_map if r["dt_over_limit"] >= 1.5 - 1e-9]
     assert beyond and all(r["status"] != "stable" for r in beyond)
     # past it the DEM stops the run itself: the contact's own step check (its tangent
@@ -68,27 +78,13 @@ def test_nothing_passes_as_stable_beyond_1_5_times_the_limit(hertz_map):
     assert all(r["status"] == "detected-unstable" for r in beyond)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: at 0.5 x the derived limit (dt = 0.248 t_c, 4 steps per contact) the "
-    "elastic impact rebounds at e = 1.0194 at every speed (0.01, 1, 30 m/s): 3.9 % of the "
-    "impact energy created, above the 2 % allowed (e <= 1.01)",
-)
-def test_stable_at_half_the_limit(hertz_map):
+def test_at_half_the_limit_the_run_stops_as_under_resolved(hertz_map):
+    """At 0.5 x the stability limit (4-6 steps per contact) the elastic impact used to
+    rebound at e = 1.0194 (+3.9 % of the impact energy) unnoticed; now it stops."""
     half = [r for r in hertz_map if r["dt_source"] == "limit" and r["dt_over_limit"] == 0.5]
-    assert half and all(r["status"] == "stable" for r in half)
+    assert len(half) == 2 * len(SPEEDS)
+    assert all(r["status"] == "detected-unstable" for r in half), half
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: with the DEM's per-contact checks every run from 0.9 x the derived "
-    "limit on stops (0.9 x: 'contact created energy' at step 3; 1.1 x and beyond: 'contact "
-    "past its critical step' at step 2); left silently wrong are the elastic impacts with 3 "
-    "to 5 steps per contact: 0.5 x the limit (e = 1.019, +3.9 % of the impact energy, at "
-    "every speed) and the solver's own critical (Rayleigh) step at 1 m/s (0.407 x, e = "
-    "1.014) and 10 m/s (0.646 x, e = 1.033): the leapfrog's error, above the map's 2 % "
-    "but far below the audit's 50 % of the contact's reference energy (correct runs reach "
-    "0.135 of it)",
-)
 def test_hertz_silently_wrong_class_is_empty(hertz_map):
     assert not [r for r in hertz_map if r["status"] == "silently-wrong"]

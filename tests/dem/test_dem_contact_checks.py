@@ -169,12 +169,14 @@ def test_polydisperse_light_particles_that_never_touch_run():
     assert info.value.details["step_ratio"] > 5.0
 
 
-def _hertz_impact(v0, fraction):
+def _hertz_impact(v0, fraction, steps_per_contact=0.0):
+    """A glass sphere on a rigid plane; by default the stability limit alone is checked."""
     mat = HertzMindlin(restitution=1.0, **GLASS)
     rigid = HertzMindlin(youngs_modulus=1e30, poisson_ratio=0.2, restitution=1.0, friction=0.0)
     state = _impact_state(mat, pair=False, v0=v0, radius=DEM_R, density=2800.0,
                           wall_material=rigid)  # fmt: skip
     sim = state["sim"]
+    sim.hertz_steps_per_contact = steps_per_contact
     sim.dt = fraction * sim.critical_time_step()
     return sim
 
@@ -212,6 +214,66 @@ def test_hertz_step_limit_formula():
     dt_c = 2.0 * g / w
     q = dt_c**2 * p[14] * math.sqrt(rstar * delta) / m
     assert q == pytest.approx(1.0, rel=1e-12)
+
+
+def test_hertz_resolution_limit_formula():
+    """With ``N`` steps per contact: dt² K √(R* δ) > m* ⇔ ω dt > 4.030/N (the elastic
+    impact's ω_max t_c = 2 I √(15/8), I from quadrature), where it is below the stability
+    limit 2 (√(1 + ζ²) − ζ); N = 0 leaves the stability limit."""
+    from scipy.integrate import quad
+
+    from runout.dem._critical import step_coefficient
+    from runout.dem.materials import tsuji_alpha
+
+    integral, _ = quad(lambda x: 1.0 / math.sqrt(1.0 - x**2.5), 0.0, 1.0, limit=200)
+    omega_tc = 2.0 * integral * math.sqrt(15.0 / 8.0)
+    estar, alpha, m, rstar, delta = 5e8, tsuji_alpha(0.5), 0.01, 0.005, 1e-5
+    w2 = 2.0 * estar * math.sqrt(rstar * delta) / m
+    for steps in (4.0, 12.0, 30.0):
+        k = step_coefficient(False, estar, 0.0, alpha, steps)
+        dt = omega_tc / steps / math.sqrt(w2)
+        assert dt**2 * k * math.sqrt(rstar * delta) / m == pytest.approx(1.0, rel=1e-6)
+    zeta = alpha / math.sqrt(6.0)
+    g = math.sqrt(1.0 + zeta**2) - zeta
+    for steps in (0.0, 1.0):  # no limit; one below the stability limit's
+        k = step_coefficient(False, estar, 0.0, alpha, steps)
+        dt = 2.0 * g / math.sqrt(w2)
+        assert dt**2 * k * math.sqrt(rstar * delta) / m == pytest.approx(1.0, rel=1e-12)
+
+
+def test_hertz_impact_stops_at_the_resolution_limit_and_runs_inside_it():
+    # 3 × the Rayleigh step at 0.01 m/s: stable (e = 1.0024 with the stability limit
+    # alone, above) but about 4 steps per contact; the default 12 stops it. Inside the
+    # limit derived for this impact (4.030 / (12 ω_max), ω_max at the exact deepest
+    # overlap) it runs, its largest ω dt just below the limit
+    from runout.bench.stability_hertz import hertz_limits
+
+    sim = _hertz_impact(0.01, 3.0, steps_per_contact=12.0)
+    assert sim.hertz_steps_per_contact == 12.0
+    with pytest.raises(
+        InstabilityError, match="resolution limit of hertz_steps_per_contact"
+    ) as info:
+        sim.step(4000)
+    assert info.value.details["step_ratio"] > 1.0
+    lim = hertz_limits(0.01)
+    assert DEM_R == 0.01  # hertz_limits' sphere
+    for fraction, ratio in ((0.98, 0.98), (1.03, None)):
+        again = _hertz_impact(0.01, 1.0, steps_per_contact=12.0)
+        again.dt = fraction * lim["dt_resolution"]
+        if ratio is None:
+            with pytest.raises(InstabilityError, match="resolution limit"):
+                again.step(4000)
+            continue
+        again.step(4000)
+        assert again.velocities[0, -1] / 0.01 == pytest.approx(1.0, abs=0.005)
+        assert again.contact_step_ratio == pytest.approx(ratio, abs=0.01)
+
+
+def test_hertz_steps_per_contact_is_validated():
+    assert Simulation(dim=3).hertz_steps_per_contact == 12.0
+    for bad in (-1.0, math.nan, math.inf, "12"):
+        with pytest.raises(ValueError, match="hertz_steps_per_contact"):
+            Simulation(dim=3, hertz_steps_per_contact=bad)
 
 
 def test_contact_energy_limit_is_validated():

@@ -31,12 +31,15 @@ def main() -> None:
     granite = HertzMindlin(
         youngs_modulus=5e8, poisson_ratio=0.25, restitution=0.3, friction=0.7, rolling_friction=0.1
     )
-    sim = Simulation(dim=3, dt_fraction=0.3)
+    sim = Simulation(dim=3)  # the default dt_fraction 0.2 resolves the boulders' Hertz impacts
     sim.add_wall(Heightfield(grid), material=granite)
     rng = np.random.default_rng(0)
     starts = np.column_stack([rng.uniform(8, 22, 6), rng.uniform(50, 56, 6), np.zeros(6)])
     radii = rng.uniform(0.4, 0.8, 6)
-    starts[:, 2] = 0.4 * starts[:, 1] + 0.5 * np.abs(starts[:, 0] - 15.0) + radii + 0.05
+    # 5 cm clear of the flank along its normal (a vertical gap of r + 5 cm would leave the
+    # boulders overlapping a flank that slopes at atan 0.64 = 33°)
+    clearance = (radii + 0.05) * np.sqrt(1.0 + 0.4**2 + 0.5**2)
+    starts[:, 2] = 0.4 * starts[:, 1] + 0.5 * np.abs(starts[:, 0] - 15.0) + clearance
     sim.add_particles(starts, radii, density=2700.0, material=granite)
     print(f"dt = {sim.dt:.3g} s (Rayleigh step {sim.critical_time_step():.3g} s)")
     sim.run(5.0, record_interval=0.5)
