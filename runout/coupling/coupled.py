@@ -7,15 +7,16 @@ sleeps until material reaches its margin, then holds its material as DEM grains 
 drive it as they drive the continuum alone.
 
 Time. While every zone sleeps, the continuum takes exactly the steps of a run without
-the zones, as many compiled steps per call as cannot bring material to a zone's margin
-(material spreads by at most the stencil's reach a step; see
-:meth:`CoupledFlow._dormant_steps`), one per call near a zone, the margins looked at
-between calls. Once a zone is awake, every continuum step is an exchange: the
-capture, the births, the remainders of the cells the flow has passed handed on, the
-zone's DEM run to the continuum's time at its own critical step, the release. The
-continuum's step is further limited so that no grain moves more than half a cell between
-exchanges (the grains leaving the zone are found at every exchange, before they can
-cross the margin, which the DEM's terrain window covers).
+the zones, in compiled calls of up to :data:`MAX_DORMANT_STEPS` steps that watch the
+zones' cells and margins and end after the first step leaving material in one of them
+(the driver's sentinel cells; :meth:`CoupledFlow._dormant_steps`): a zone wakes after
+the same step as when it is looked at after every step. Once a zone is awake, every
+continuum step is an exchange: the capture, the births, the remainders of the cells the
+flow has passed handed on, the zone's DEM run to the continuum's time at its own
+critical step, the release. The continuum's step is further limited so that no grain
+moves more than half a cell between exchanges (the grains leaving the zone are found at
+every exchange, before they can cross the margin, which the DEM's terrain window
+covers).
 
 Fields. Inside an awake zone the continuum holds no material; the output fields there
 (thickness, velocity, speed, their peaks, the arrival time and the deposit) are
@@ -36,14 +37,10 @@ from runout.coupling.zone import Zone
 from runout.depthavg import _driver as drv
 from runout.flowmodel import check_run_until, next_output_time
 
-__all__ = ["DENSITY_TOLERANCE", "MAX_DORMANT_STEPS", "SPREAD", "CoupledFlow"]
+__all__ = ["DENSITY_TOLERANCE", "MAX_DORMANT_STEPS", "CoupledFlow"]
 
 DENSITY_TOLERANCE = 1e-3
 """Relative difference allowed between a zone's bulk density and the rheology's."""
-
-SPREAD = 1
-"""Cells per stage per unit of the continuum's order that material can spread by (the
-stencil's reach); a second-order step has two stages."""
 
 MAX_DORMANT_STEPS = 256
 """The most continuum steps taken in one call while every zone sleeps."""
@@ -114,11 +111,7 @@ class CoupledFlow:
             if basal_drag:
                 warn_unrepresented(flow.rheology, label)
         self._overlaid = False
-        status = np.asarray(flow.grid.status_at_node)
-        self._looped = bool(np.any(status == flow.grid.BC_NODE_IS_LOOPED))
-        self._distance = self._reach_distance()
-        order = max(int(flow.order), 1)
-        self._spread = (1 if order == 1 else 2) * SPREAD * order
+        self._sentinels = self._zone_cells()
         self.timings = {"continuum": 0.0, "dem": 0.0, "exchange": 0.0}
         """Wall time (s) spent in the continuum's steps, the zones' DEM runs and the
         exchange (capture, births, release, coarse-graining; the wake-ups included)."""
@@ -314,7 +307,9 @@ class CoupledFlow:
             awake = [z for z in self._zones if z.awake]
             if not awake:
                 clock = time.perf_counter()
-                status = flow._run_steps(self._dormant_steps(), target, stop_at_rest)
+                status = flow._run_steps(
+                    self._dormant_steps(), target, stop_at_rest, sentinels=self._sentinels
+                )
                 self.timings["continuum"] += time.perf_counter() - clock
                 if status in (drv.NON_FINITE, drv.ENERGY_GROWTH):
                     flow._fail(status)
@@ -381,46 +376,24 @@ class CoupledFlow:
             ) from exc
 
     def _dormant_steps(self) -> int:
-        """Continuum steps that can be taken at once while every zone sleeps.
+        """Continuum steps of one call while every zone sleeps.
 
-        Per step, material moves at most the reach of the continuum's stencil: one cell
-        at first order (one stage, fluxes between neighbours), four at second (two
-        stages, reconstructions from two cells away) — :data:`SPREAD` cells per stage
-        per unit of order. With ``d`` the least Chebyshev distance (cells) from material
-        or an inflow node to a zone's nodes or margin, the first ``(d − 1) // s`` steps
-        cannot bring material to a margin, so the zones are next looked at after
-        ``(d − 1) // s + 1`` steps: a zone wakes after the same step as when they are
-        looked at after every step. One step at a time when the grid has looped edges
-        (material crossing one appears on the far side).
+        :data:`MAX_DORMANT_STEPS`: the call ends earlier, after the first step that leaves
+        material in a zone's cells or margin (:meth:`_zone_cells`, the driver's sentinels),
+        so a zone wakes after the same step as when the zones are looked at after every
+        step, whatever the stencil, the inflows or looped edges.
         """
+        return MAX_DORMANT_STEPS
+
+    def _zone_cells(self) -> np.ndarray:
+        """Rows and columns (padded arrays) of every zone's nodes and margin: the cells
+        :meth:`ZoneRun.reached` looks at, each once."""
         if not self._zones:
-            return MAX_DORMANT_STEPS
-        if self._looped:
-            return 1
-        V = self.flow._state[0]
-        wet = V > 0.0
-        far = self._distance
-        d = int(far[wet].min()) if wet.any() else MAX_DORMANT_STEPS * self._spread
-        nj, ni = self.flow._inflow_arrays()[:2]
-        if nj.size:
-            d = min(d, int(far[nj, ni].min()))
-        if d <= 1:
-            return 1
-        return int(min((d - 1) // self._spread + 1, MAX_DORMANT_STEPS))
-
-    def _reach_distance(self) -> np.ndarray:
-        """Chebyshev distance (cells) of every cell of the continuum's padded arrays to
-        the nearest zone's nodes or margin (0 on them)."""
-        from scipy.ndimage import distance_transform_cdt
-
-        shape = self.flow._state[0].shape
-        target = np.zeros(shape, dtype=bool)
-        for z in self._zones:
-            target[z.rows, z.cols] = True
-            target[z.mrows, z.mcols] = True
-        if not target.any():
-            return np.full(shape, np.iinfo(np.int32).max // 2, dtype=np.int64)
-        return distance_transform_cdt(~target, metric="chessboard").astype(np.int64)
+            return np.zeros((0, 2), dtype=np.int64)
+        rows = np.concatenate([np.concatenate([z.rows, z.mrows]) for z in self._zones])
+        cols = np.concatenate([np.concatenate([z.cols, z.mcols]) for z in self._zones])
+        cells = np.unique(np.column_stack([rows, cols]).astype(np.int64), axis=0)
+        return np.ascontiguousarray(cells)
 
     def _wake_reached(self) -> None:
         clock = time.perf_counter()

@@ -81,6 +81,7 @@ __all__ = [  # (the accumulator slots and update_active re-exported for the comp
     "NON_FINITE",
     "PARALLEL_MIN_CELLS",
     "REACHED",
+    "SENTINEL",
     "Settings",
     "advance",
     "measure",
@@ -102,6 +103,7 @@ NON_FINITE = 1
 ENERGY_GROWTH = 2
 AT_REST = 3
 BUDGET = 4
+SENTINEL = 5  # material reached one of the watched cells (``sentinels``)
 
 
 class Settings(NamedTuple):
@@ -356,6 +358,15 @@ def _stage(
 
 
 @njit(cache=True)
+def _any_wet(V, cells):
+    """Whether any of the cells ``(row, column)`` holds material."""
+    for k in range(cells.shape[0]):
+        if V[cells[k, 0], cells[k, 1]] > 0.0:
+            return True
+    return False
+
+
+@njit(cache=True)
 def advance(
     state,
     stage1,
@@ -378,6 +389,7 @@ def advance(
     acc,
     where,
     fluxes,
+    sentinels,
 ):
     """Advance the state from ``t`` towards ``t_stop``.
 
@@ -386,7 +398,11 @@ def advance(
     (no ``numba.get_num_threads`` in here: a compiled call of it is a dynamic global
     and would keep this function out of the cache).
     Returns ``(t, steps, status)``; ``where`` receives ``(row, column)`` of a failure.
-    The state is only committed after a step passed its checks.
+    The state is only committed after a step passed its checks. ``sentinels`` (int64,
+    ``(n, 2)``: rows and columns of the padded arrays) are watched cells: the loop stops
+    after the first accepted step that leaves material in one of them (status
+    ``SENTINEL``, unless the same step ended the run at rest), as a caller looking at them
+    after every step would (the dormant DEM zones of :mod:`runout.coupling`).
     """
     dx = settings[S_DX]
     dy = settings[S_DY]
@@ -537,6 +553,9 @@ def advance(
             ):
                 status = AT_REST
                 break
+        if _any_wet(state[0], sentinels):
+            status = SENTINEL
+            break
     # the peaks of the last accepted state (each step records its starting state)
     par = threads > 1 and bounds[B.CELLS] >= PARALLEL_MIN_CELLS
     args = (state[0], state[1], state[2], cth, gx, gy, st, lo, hi, t, rho, arrival,

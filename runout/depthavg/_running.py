@@ -21,6 +21,8 @@ __all__ = ["RunMixin"]
 STEP_BUDGET = 256
 """Steps per compiled call of the time loop (between progress updates)."""
 
+_NO_SENTINELS = np.zeros((0, 2), dtype=np.int64)  # no watched cells (see _run_steps)
+
 
 class RunMixin:
     """``run_one_step``, ``run_until`` and the compiled time loop's driver."""
@@ -102,16 +104,25 @@ class RunMixin:
             callback(self)
         return self._time
 
-    def _run_steps(self, max_steps: int, target: float, stop_at_rest: bool = False) -> int:
+    def _run_steps(
+        self,
+        max_steps: int,
+        target: float,
+        stop_at_rest: bool = False,
+        sentinels: np.ndarray | None = None,
+    ) -> int:
         """Take at most ``max_steps`` steps towards ``target`` (the last one clipped to it).
 
         For a driver that looks at the state between steps (the continuum–DEM coupling):
         the steps are those :meth:`run_until` takes to the same targets, the grid fields
         are neither re-read nor written (call ``_sync_in`` before the first call and
-        ``_write_fields`` when they are needed). Returns the driver's status (``AT_REST``
-        when ``stop_at_rest`` and everything came to rest).
+        ``_write_fields`` when they are needed). ``sentinels``: cells ``(row, column)``
+        of the padded arrays; the call also ends after the first step that leaves
+        material in one of them. Returns the driver's status (``AT_REST`` when
+        ``stop_at_rest`` and everything came to rest, ``SENTINEL`` when a sentinel cell
+        was reached).
         """
-        return self._advance(target, stop_at_rest, budget=max_steps)
+        return self._advance(target, stop_at_rest, budget=max_steps, sentinels=sentinels)
 
     def _advance(
         self,
@@ -120,8 +131,11 @@ class RunMixin:
         bar=None,
         start: float = 0.0,
         budget: int | None = None,
+        sentinels: np.ndarray | None = None,
     ) -> int:
         grid = self._grid
+        if sentinels is None:
+            sentinels = _NO_SENTINELS
         inflow = self._inflow_arrays()
         previous = numba.get_num_threads()
         if self.threads is not None:
@@ -177,6 +191,7 @@ class RunMixin:
                     self._acc,
                     self._where,
                     self._fluxes,
+                    sentinels,
                 )
                 self._time = float(t)
                 self._steps += int(steps)
