@@ -63,6 +63,21 @@ def _riemann_face(C0, C1, S0, S1, zf, zs, g):
     WL, zL, uL, vL = face_state(V0, z0, c20, un0, ut0, b0, S0, zf, zs, 1)
     WR, zR, uR, vR = face_state(V1, z1, c21, un1, ut1, b1, S1, zf, zs, -1)
     m, p, t = hll_flux(WL, uL, vL, WR, uR, vR, c20, c21, g)
+    # No creep uphill. Where neither face velocity points uphill, a mass flux uphill is
+    # the HLL diffusion alone (sL sR ΔW / (sR − sL), of order a ΔW: at Froude ≪ 1 far
+    # above the advected V u). On the bed-parallel form it diffuses the depth, not the
+    # surface, so it moves a slow film up the slope against gravity (viscous and
+    # yield-stress films above the reach of their release). It is scaled by the
+    # hydrostatic weight of the wet cells: kept where the surface is level (a lake,
+    # whose diffusion of η is gravity's), removed where the surface runs with the bed.
+    rise = z1 - z0  # > 0: the right cell lies uphill
+    # (at least one of them downhill: between two cells exactly at rest, as at the start
+    # of a dam break, the flux is the Riemann problem's, whose rarefaction climbs)
+    downhill = uL * rise < 0.0 or uR * rise < 0.0
+    uphill = m * rise > 0.0 and uL * rise <= 0.0 and uR * rise <= 0.0 and downhill
+    w = max(b0 if V0 > 0.0 else 0.0, b1 if V1 > 0.0 else 0.0)
+    m = w * m if uphill else m
+    t = m * (vL if m > 0.0 else vR)
     return WL, zL, uL, WR, zR, uR, m, p, t
 
 

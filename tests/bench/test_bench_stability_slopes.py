@@ -58,19 +58,16 @@ def test_yield_criteria_stop_the_release(slope_map):
 @pytest.mark.xfail(
     strict=True,
     reason="measured (solver defaults, first order, 1 m cells along the bed): a drained tail "
-    "cell keeps accelerating in place -- Frictionless 80°: 7.95 m/s half a metre above the "
-    "release, 2.05 x the shallow-water bound 3.88 m/s (Coulomb 1.96 x, Voellmy 1.17 x; "
-    "60°→flat: 1.21 x, 1.05 x); viscous and yield films creep upslope above the highest "
-    "point the release can reach (Newtonian 80°: 1.2 cm of material 3.24 m above it; "
-    "Bagnold, Johnson, Bingham, Chen, Quadratic on 80°, Bagnold, Newtonian, Chen, "
-    "Quadratic on 60°→flat: 1.0-5.2 cm, 0.29-1.46 m above); both shrink with the cells "
-    "(80°, 0.5 and 0.25 m cells: 1.57 x and 1.15 x; Newtonian 1.28 m and 0.54 m above). "
-    "Traced: the tail cell's momentum update is exact (gain 0.2996 m/s a step against "
-    "g sinθ dt = 0.3021), its material stays at the cell's centre 0.36 s too long; the "
-    "creep is HLL's diffusion of depth on bed-parallel faces (Newtonian 80°, 18 s: every "
-    "velocity downslope, every face flux upslope, diffusion -619 against a central +17.5 "
-    "× 1e-6 m²/s); a clamp of that diffusion (branch steep-diag) fixes the creep rows but "
-    "moves 176 of 476 arrays of benchmarks/field_comparison.py: not yet validated",
+    "cell keeps accelerating in place -- Frictionless 80°: 7.72 m/s half a metre above the "
+    "release, 1.99 x the shallow-water bound 3.88 m/s (Coulomb 1.91 x, Voellmy 1.11 x; "
+    "60°→flat: 1.21 x, 1.04 x); it shrinks with the cells (80°, 0.5 and 0.25 m cells: "
+    "1.49 x and 1.15 x). It is all that is left silently wrong in the full map: 12 of 72 "
+    "runs (Frictionless 7, Coulomb 4, Voellmy 1; second order 4 of 72). Traced before the "
+    "creep fix: the tail cell's momentum update is exact (gain 0.2996 m/s a step against "
+    "g sinθ dt = 0.3021), its material stays at the cell's centre 0.36 s too long. (The "
+    "creep of viscous and yield films upslope above the reachable height, 22 runs, was "
+    "HLL's diffusion of depth on bed-parallel faces: fixed by no uphill mass flux against "
+    "the face velocities where the surface runs with the bed.)",
 )
 def test_slope_silently_wrong_class_is_empty(slope_map):
     assert not [r for r in slope_map if r["status"] == "silently-wrong"]
