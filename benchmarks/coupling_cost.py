@@ -20,34 +20,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from landlab import RasterModelGrid  # noqa: E402
+from coupling_channel import BULK, channel  # noqa: E402
 
 from runout.coupling import CoupledFlow, Zone  # noqa: E402
 from runout.depthavg import DepthAveragedFlow  # noqa: E402
 from runout.rheology import Coulomb  # noqa: E402
-
-BULK = 0.6 * 2650.0
-
-
-def channel() -> RasterModelGrid:
-    grid = RasterModelGrid((12, 60), xy_spacing=2.0)
-    x, y = grid.x_of_node, grid.y_of_node
-    z = (120.0 - x) * math.tan(math.radians(25.0)) + np.where(np.abs(y - 11.0) > 8.0, 5.0, 0.0)
-    grid.add_field("topographic__elevation", z, at="node")
-    h = grid.add_zeros("flow__thickness", at="node")
-    h[(x > 10.0) & (x < 30.0) & (np.abs(y - 11.0) < 6.0)] = 1.0
-    grid.set_closed_boundaries_at_grid_edges(False, True, True, True)
-    return grid
 
 
 def flow_of(grid) -> DepthAveragedFlow:

@@ -149,11 +149,13 @@ def compare(saved: dict[str, np.ndarray], now: dict[str, np.ndarray]) -> int:
     return changed
 
 
-def main(argv: list[str]) -> int:
+def main(argv: list[str], run=None, usage: str | None = None) -> int:
+    """``save FILE`` or ``compare FILE`` with the arrays of ``run()`` (default
+    :func:`run_all`; the other comparison scripts pass theirs)."""
     if len(argv) != 2 or argv[0] not in ("save", "compare"):
-        print(__doc__)
+        print(usage or __doc__)
         return 2
-    fields = run_all()
+    fields = (run or run_all)()
     if argv[0] == "save":
         np.savez_compressed(argv[1], **fields)
         print(f"saved {len(fields)} arrays to {argv[1]}")
