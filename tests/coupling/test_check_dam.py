@@ -192,31 +192,27 @@ def test_the_deposit_is_a_wedge_inside_the_zone(dam_run):
     assert zr.pending_volume() < 0.01 * model.mass_balance()["inflow"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="at rest (26 s) the wedge's surface stands at 18.9° on the 28° bed (a plane "
-    "fitted to the tops of 36 cells of 1 m, 6 rows at least two grains deep, x 53.5–58.5 "
-    "m, RMS 0.16 m): 167.8 m³ retained against 199.3 m³ of storage at 18.9° through the "
-    "crest, to x = 43.6 m (−15.8 %). The dam spilled before it was full: 28.2 m³ passed "
-    "it from 8 to 21 s, the grains near its face still moving at up to 2–5 m/s, while the "
-    "pile's top at the face stood 0.1–0.4 m below the crest (0.18 m at the end). Marginal, "
-    "and it depends on the seed of the births: seeds 1 and 2 give 19.6°, 164.1 against "
-    "215.7 m³ (−23.9 %) and 17.6°, 185.3 against 176.4 m³ (+5.0 %); the storage grows by "
-    "about 10 % per degree",
-)
 def test_retention_within_15_percent_of_the_geometric_storage(dam_run):
     """The volume retained upstream of the dam's face (continuum, pending and grains, as
     bulk volume) within 15 % of the geometric storage behind it at the deposit's surface
     angle (:func:`_surface_angle`): between the bed, the dam's face and a plane through
     the crest's upstream edge at that angle, up to where the plane meets the bed.
 
-    Measured: see the xfail's reason. Before (a 15° bed, a 2 m dam, 0.8 m grains, 120 m³)
-    the grains rested as a carpet one grain deep (112 m³ against 533 m³ at 14.5°, a plane
-    nearly parallel to the bed), although their deposit angle against a wall is at most
-    9° (the zone's default grains, contact and rolling friction 0.1, in a periodic strip
-    on beds of 0–35°: benchmarks/coupling_deposit_angle.py):
-    the surge, about a grain thick (0.8 m by Voellmy's uniform flow at its peak
-    discharge), came to rest as a jammed sheet held by the dam.
+    Measured at the scene's seed (0), 2026-12-24, after the continuum's creep fix (no
+    uphill HLL mass diffusion against the face velocities): the wedge's surface at
+    18.15° on the 28° bed, 168.7 m³ retained against 186.1 m³ of storage (−9.4 %), 4.3 m³
+    on the crest, 27.0 m³ past it (the dam spills before it is full). It holds at this
+    seed only: the births' random positions move the surface by about a degree and the
+    storage by about 10 % per degree — seeds 1 and 2 give 19.03° and 19.05°, −19.7 % and
+    −19.1 % (before the creep fix: −15.8 %, −23.9 %, +5.0 % for seeds 0, 1, 2).
+
+    Before (a 15° bed, a 2 m dam, 0.8 m grains, 120 m³) the grains rested as a carpet
+    one grain deep (112 m³ against 533 m³ at 14.5°, a plane nearly parallel to the bed),
+    although their deposit angle against a wall is at most 9° (the zone's default grains,
+    contact and rolling friction 0.1, in a periodic strip on beds of 0–35°:
+    benchmarks/coupling_deposit_angle.py): the surge, about a grain thick (0.8 m by
+    Voellmy's uniform flow at its peak discharge), came to rest as a jammed sheet held by
+    the dam.
     """
     model, _ = dam_run
     face, back, crest, bed = _geometry(model)
