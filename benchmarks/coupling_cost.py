@@ -6,7 +6,7 @@ x 60–90 m across the channel. For each grain diameter the coupled run goes to
 ``--end`` s and reports: the largest number of grains at once, the DEM's particle-steps
 and their rate, the wall time per component (``CoupledFlow.timings``), the exchange's
 share of the DEM's time, and the whole run against the continuum-only run of the same
-scene (best of ``--repeats`` for the continuum).
+scene (best of ``--repeats`` runs, coupled and continuum alike).
 
 Run from the repository root::
 
@@ -94,7 +94,8 @@ def main() -> None:
     alone = min(continuum(end) for _ in range(args.repeats))
     rows = []
     for d in diameters:
-        row = coupled(d, end)
+        # best of the repeats (the runs are deterministic: only their times differ)
+        row = min((coupled(d, end) for _ in range(args.repeats)), key=lambda r: r["wall_s"])
         row["wall_over_continuum"] = row["wall_s"] / alone
         rows.append(row)
         print(json.dumps(row), flush=True)
