@@ -221,6 +221,9 @@ class BasalDrag:
         """The least relaxation time ``|U| / a`` (s) of the columns at the last update."""
         self.grounded = 0
         """Grains that received the drag at the last update."""
+        self.extra = None
+        """Further external forces (N, 3) added to the drag over the next run (the inlet's
+        thrust, :mod:`runout.coupling._thrust`), row-aligned with the grains; or None."""
 
     def columns(self, sim) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         """Each grain's column and whether it is on the bed; each column's ``h`` and ``U``.
@@ -295,7 +298,8 @@ class BasalDrag:
         grain = np.where(on_bed, factor[at], 0.0)
         force = -(sim.masses * grain)[:, None] * u[at]
         self.grounded = int(np.count_nonzero(on_bed & (grain > 0.0)))
-        sim.external_forces = force
+        # (plus the inlet's thrust, row-aligned, set by the zone before this DEM run)
+        sim.external_forces = force if self.extra is None else force + self.extra
         return n
 
     def run(self, sim, t: float) -> None:

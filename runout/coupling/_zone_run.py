@@ -25,7 +25,11 @@ The exchange, at every step of the continuum while the zone is awake:
    core node outside the zone (counted as released), so that no material is stranded
    in a zone after the flow (a remainder at rest, or pointing off the grid, stays).
 3. **DEM.** The zone's :class:`runout.dem.Simulation` runs to the continuum's time at its
-   own step.
+   own step. The grains at the zone's boundary feel the continuum's thrust: the
+   reaction of the step the pile makes in the continuum's bed, ``ρ g (W² − W_f²) / 2``
+   per unit length of each boundary face, spread over the grains of the face's zone
+   cell below the continuum's surface (:mod:`._thrust`), so that a continuum deposit
+   standing against the pile pushes it.
 4. **Release.** Grains whose centre's nearest node is outside the zone are removed; their
    bulk volume and map momentum (of the velocity's part tangent to the bed) enter that
    node's cell (:meth:`DepthAveragedFlow.add_material`), or, where that node is not a core
@@ -57,6 +61,7 @@ from scipy.spatial import cKDTree
 from runout.constants import GRAVITY
 from runout.coupling._drag import BasalDrag, is_rate_dependent
 from runout.coupling._insertion import GAP, drop_slots
+from runout.coupling._thrust import InletThrust
 from runout.coupling.zone import (
     Zone,
     ZoneCells,
@@ -185,6 +190,8 @@ class ZoneRun:
         self.base_gx = geo.gx[self.rows, self.cols].copy()
         self.base_gy = geo.gy[self.rows, self.cols].copy()
         self._offset = None
+        self.thrust = InletThrust(nodes, self.index, grid, bulk_density)
+        self._pushed = False  # the grains' external forces hold a thrust
 
     # -- grains --------------------------------------------------------------------------
     def _draw(self, n: int) -> NDArray:
@@ -462,11 +469,16 @@ class ZoneRun:
         if sim.positions.shape[0] == 0:
             sim.time = t
             return
+        push = self.thrust.grain_forces(self.flow, sim)
         if self.drag is None:
             n = math.floor((t - sim.time) / sim.dt + 0.5)
             if n > 0:
+                if self.thrust.applied > 0.0 or self._pushed:
+                    sim.external_forces = push
+                    self._pushed = self.thrust.applied > 0.0
                 sim.step(n)
             return
+        self.drag.extra = push
         self.drag.run(sim, t)  # the drag updated at every stretch of steps
 
     def release(self) -> None:

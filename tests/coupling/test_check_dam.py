@@ -167,12 +167,12 @@ def test_grains_feel_the_turbulent_drag(dam_run):
 def test_the_deposit_is_a_wedge_inside_the_zone(dam_run):
     """The storage comparison is well posed: against the dam the deposit is a wedge at
     least two grains deep over at least 5 m (measured: 6 rows of cells, x 53.5–58.5 m),
-    its surface fitted within half a grain (RMS 0.16 m; 0.18 and 0.14 m with birth seeds
+    its surface fitted within half a grain (RMS 0.14 m; 0.13 and 0.17 m with birth seeds
     1 and 2: the roughness of a surface of spheres) and far flatter than the 28° bed
-    (18.9°; 19.6° and 17.6°); the storage at that angle ends in the zone, at least 5 m
-    below its upstream edge (10.6 m: x = 43.6 m), and the deposit is clear of the zone's
-    inlet: no grain within 5 m of it (the highest at x = 43.7 m) and less than 1 % of the
-    inflow pending in the whole zone (1.45 m³)."""
+    (17.7°; 18.9° and 19.2°); the storage at that angle ends in the zone, at least 5 m
+    below its upstream edge (12.3 m: x = 45.3 m), and the deposit is clear of the zone's
+    inlet: no grain within 5 m of it (the highest at x = 42.7 m) and less than 1 % of the
+    inflow pending in the whole zone (0.85 m³)."""
     model, _ = dam_run
     face, _, crest, bed = _geometry(model)
     zr = model.zones[0]
@@ -198,13 +198,14 @@ def test_retention_within_15_percent_of_the_geometric_storage(dam_run):
     angle (:func:`_surface_angle`): between the bed, the dam's face and a plane through
     the crest's upstream edge at that angle, up to where the plane meets the bed.
 
-    Measured at the scene's seed (0), 2026-12-24, after the continuum's creep fix (no
-    uphill HLL mass diffusion against the face velocities): the wedge's surface at
-    18.15° on the 28° bed, 168.7 m³ retained against 186.1 m³ of storage (−9.4 %), 4.3 m³
-    on the crest, 27.0 m³ past it (the dam spills before it is full). It holds at this
-    seed only: the births' random positions move the surface by about a degree and the
-    storage by about 10 % per degree — seeds 1 and 2 give 19.03° and 19.05°, −19.7 % and
-    −19.1 % (before the creep fix: −15.8 %, −23.9 %, +5.0 % for seeds 0, 1, 2).
+    Measured at the scene's seed (0), 2026-12-24, with the continuum's thrust on the
+    grains at the zone's boundary (:mod:`runout.coupling._thrust`): the wedge's surface
+    at 17.66° on the 28° bed, 177.3 m³ retained against 177.8 m³ of storage (−0.3 %),
+    1.1 m³ on the crest, 21.6 m³ past it (the dam spills before it is full). The births'
+    random positions move the surface by about a degree and the storage by about 10 %
+    per degree: seeds 1 and 2 give 18.90° and 19.22°, −14.0 % and −19.5 % (without the
+    thrust, after the creep fix: −9.4 %, −19.7 %, −19.1 % for seeds 0, 1, 2; before the
+    creep fix −15.8 %, −23.9 %, +5.0 %).
 
     Before (a 15° bed, a 2 m dam, 0.8 m grains, 120 m³) the grains rested as a carpet
     one grain deep (112 m³ against 533 m³ at 14.5°, a plane nearly parallel to the bed),

@@ -71,31 +71,29 @@ def impact():
 def test_wall_force_after_the_jump_is_the_momentum_balance(impact):
     """The wall's mean force over the steady window against ``reflected_jump`` (K = 1)
     for the stream measured on the level bed upstream of the disturbance: within
-    0.8–1.25 (seen: 0.88 at Fr 2.15, h 0.99 m, u 6.71 m/s, 185.6 kN against 210.5)."""
+    0.8–1.25 (seen: 0.990 at Fr 2.12, h 0.99 m, u 6.62 m/s, 204.1 kN against 206.2)."""
     coupled, m, width = impact
     assert 1.8 < m["froude"] < 2.5
     jump = reflected_jump(m["h"], m["u"], earth_pressure=1.0, density=DRY_BULK)
     ratio = m["force"] / (jump.force_per_width * width)
     assert 0.8 <= ratio <= 1.25, (ratio, m["window"])
-    # α = F / (ρ u² h w): the prediction is 1.48 here (seen: 1.30)
+    # α = F / (ρ u² h w): the prediction is 1.49 here (seen: 1.47)
     assert 1.2 <= m["alpha"] <= 1.9
     assert abs(m["imbalance"]) <= 1e-9 * coupled.mass_balance()["inflow"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a slower stream (Coulomb 1°, Fr 1.47, h 1.22 m, u 5.09 m/s) is not steady on the "
-    "level bed and its grains jam in a pile thinning towards the wall: 133.5 kN against "
-    "180.5 kN predicted (ratio 0.74), α 1.32 (predicted 1.79); the continuum's deposit then "
-    "stands against the pile, whose thrust the coupling does not pass to the grains",
-)
 def test_slower_stream_against_the_wall_is_the_momentum_balance():
-    """As above for a slower stream (16 m³/s on a level bed, Coulomb 1°)."""
+    """As above for a slower stream (16 m³/s on a level bed, Coulomb 1°): within 0.8–1.25
+    (seen: 0.895 at Fr 1.43, h 1.24 m, u 4.98 m/s, 159.1 kN against 177.8; before the
+    inlet's thrust reached the grains, 0.74: the continuum's deposit stood against the
+    pile and pushed on nothing)."""
     coupled, width = wall_channel(16.0, 0.0, wall_x=50.0, grain_diameter=0.4, friction_angle=1.0)
     m = measure_impact(coupled, 10.0, width)
     assert m["froude"] < 1.6
     jump = reflected_jump(m["h"], m["u"], earth_pressure=1.0, density=DRY_BULK)
     assert 0.8 <= m["force"] / (jump.force_per_width * width) <= 1.25
+    # inside the band reported for debris flows, 1.5–5 (predicted 1.82, seen 1.63)
+    assert 1.5 <= m["alpha"] <= 5.0
 
 
 def test_default_stiffness_is_made_for_the_stream_behind_the_front():
