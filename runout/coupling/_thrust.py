@@ -77,7 +77,7 @@ class InletThrust:
             length.append(np.full(int(face.sum()), float(w)))
         self.outside = np.concatenate(outside).astype(np.int64)
         self.cell = np.concatenate(cell).astype(np.int64)
-        self.normal = np.concatenate(normal) if self.outside.size else np.zeros((0, 2))
+        self.normal = np.concatenate(normal)  # (0, 2) for a zone with no such face
         self.length = np.concatenate(length)
         self.k = nodes.size
         self.rows_out = self.outside // nc + PAD
