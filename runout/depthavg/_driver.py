@@ -198,14 +198,14 @@ def copy_active(src, dst, lo, hi, j0, j1, pad, parallel=True):
 
 
 @njit(cache=True)
-def measure(state, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, rows,
+def measure(state, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, thr, rows,
             parallel=True):  # fmt: skip
     """Per row: CFL rate, kinetic energy, max speed (and column), moving cells, first NaN,
     and for the rest test the top speed of thick cells and the cells newly reached
     (:func:`~runout.depthavg._measures.measure_row`)."""
     V, PX, PY = state
     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, _ = rows
-    args = (V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival,
+    args = (V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, thr,
             lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r)  # fmt: skip
     if parallel:
         _measure(*args)
@@ -214,7 +214,7 @@ def measure(state, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, 
 
 
 def _measure_kernel(
-    V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival,
+    V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, thr,
     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r,
 ):  # fmt: skip
     NY, NX = V.shape
@@ -223,7 +223,7 @@ def _measure_kernel(
         scratch = np.empty((4, NX if lo[j] < hi[j] else 0))
         measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, lo[j], hi[j], scratch,
                     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r,
-                    new_r, False)  # fmt: skip
+                    new_r, False, thr)  # fmt: skip
 
 
 _measure, _measure_serial = parallel_and_serial(_measure_kernel)

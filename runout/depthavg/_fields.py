@@ -158,6 +158,7 @@ class FieldsMixin:
             0.0 if self.fixed_dt else 4.0 * GRAVITY * self.cfl / min(grid.dx, grid.dy),
             self._peaks[3],
             self.arrival_threshold,
+            self.wet_threshold,
             rows,
         )
         self._acc[drv.ACC_LAMBDA] = rows[0].max()

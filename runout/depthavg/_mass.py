@@ -219,6 +219,7 @@ def _mass_row(
         ra[j], rb[j] = measure_row(
             V1, PX1, PY1, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch,
             lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r, new_r, watch,
+            thr,
         )  # fmt: skip
         # for the rest test, material that moved with no momentum counts as motion
         # (mass crossing faces whose step the cells at rest cannot hold, or a numerical

@@ -14,11 +14,13 @@ from runout.depthavg._reconstruct import CORE
 @njit(cache=True, error_model="numpy")
 def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch,
                 lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r,
-                new_r, watch):  # fmt: skip
+                new_r, watch, thr):  # fmt: skip
     """Measure the state of row ``j``'s columns ``la <= i < lb`` into the per-row arrays.
 
-    CFL rate, kinetic energy, top speed and its column, moving cells and the first
-    non-finite column of the core cells (:func:`cell_measures`, :func:`add_cell`);
+    CFL rate, kinetic energy, top speed and its column and moving cells of the core
+    cells at least ``thr`` thick (films carry no momentum: they neither move nor
+    accelerate during a step), and the first non-finite column
+    (:func:`cell_measures`, :func:`add_cell`);
     for the rest test, the top speed of the cells at least ``arrival`` thick
     (``tk_r``) and, with ``watch``, the number of cells that have reached that
     thickness without an arrival time yet in ``tarr`` (``new_r``: the front advanced).
@@ -42,10 +44,10 @@ def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch
     slope_term = 0.0
     for i in range(la, lb):
         v = V[j, i]
+        if v > 0.0:
+            first = min(first, i)
+            last = i + 1
         if st[j, i] != CORE:
-            if v > 0.0:
-                first = min(first, i)
-                last = i + 1
             continue
         px = PX[j, i]
         py = PY[j, i]
@@ -53,10 +55,10 @@ def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch
             if bad < 0:
                 bad = i
             continue
-        if v <= 0.0:
+        # (films, thinner than ``thr``, carry no momentum and cannot move during the
+        # step: no CFL rate, energy or speed; nor do they keep the row active)
+        if v * cth[j, i] < thr:
             continue
-        first = min(first, i)
-        last = i + 1
         moving = px != 0.0 or py != 0.0
         row = add_cell(row, i, moving, scratch[0, i], scratch[1, i], scratch[2, i])
         slope_term = max(slope_term, scratch[3, i])

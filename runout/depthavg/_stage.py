@@ -210,7 +210,7 @@ def _sweep(
             V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
             lo, hi, chunks[c], chunks[c + 1], buffers[c], order, g, thr, theta, dt, dx, dy,
             kind, pt, XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY,
-            hxx, hxy, hyy, curvature, ADX, ADY, bent,
+            hxx, hxy, hyy, curvature, ADX, ADY, bent, chunks[c] == chunks[0],
         )  # fmt: skip
 
 
@@ -219,7 +219,7 @@ def sweep_rows(
     V, PX, PY, z, c2, cth, gx, gy, st, zfx, zfy, UX, UY, BX, BY,
     lo, hi, j0, j1, buffer, order, g, thr, theta, dt, dx, dy, kind, pt,
     XM, YM, PX1, PY1, held, heun_final, Vb, PXb, PYb, DPX, DPY, hxx, hxy, hyy, curvature,
-    ADX, ADY, bent,
+    ADX, ADY, bent, first,
 ):  # fmt: skip
     """Faces and momentum of rows ``j0 <= j < j1`` (one chunk of :func:`sweep`).
 
@@ -247,12 +247,14 @@ def sweep_rows(
     y_here, y_next, sx = buffer[12:16], buffer[16:20], buffer[20:24]
     static = static_coefficients(kind, pt)
     a, b = _row_union(lo, hi, j0 - 1, j0)
-    # the faces below the chunk (their mass fluxes belong to the chunk below)
+    # the faces below the chunk: their mass fluxes belong to the chunk below, or, below
+    # the first active row (``first``), to none: stored here, since the mass pass reads
+    # them (a row left empty keeps the fluxes of its last step)
     if second:
         _row_slopes(V, z, c2, cth, st, UY, UX, BY, j0 - 1, a, b, 1, 0, thr, theta, y_here)
         _row_slopes(V, z, c2, cth, st, UY, UX, BY, j0, a, b, 1, 0, thr, theta, y_next)
     _row_faces(V, z, c2, cth, st, UY, UX, BY, zfy, YM, j0 - 1, a, b, 1, 0, g, thr,
-               y_here, y_next, bm, bl, br, bt, False, ADY, dy, static)  # fmt: skip
+               y_here, y_next, bm, bl, br, bt, first, ADY, dy, static)  # fmt: skip
     y_here, y_next = y_next, y_here
     pa, pb = a, b  # the columns of the current row whose y slopes are in y_here
     for j in range(j0, j1):
