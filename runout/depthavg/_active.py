@@ -10,16 +10,17 @@ from __future__ import annotations
 from numba import njit, prange
 
 from runout.depthavg import _bounds as B
+from runout.depthavg._measures import occupies
 from runout.depthavg._reconstruct import LOOPED
 from runout.depthavg._twin import parallel_and_serial
 
 
-def _row_extents_kernel(V, lo, hi, ra, rb):
+def _row_extents_kernel(V, cth, st, thr, lo, hi, ra, rb):
     NY = V.shape[0]
     for j in prange(NY):
         a, b = hi[j], lo[j]
         for i in range(lo[j], hi[j]):
-            if V[j, i] > 0.0:
+            if occupies(V[j, i], cth[j, i], st[j, i], thr):
                 a = min(a, i)
                 b = i + 1
         ra[j] = a
@@ -41,8 +42,14 @@ def _occupy(ra, rb, j, i):
 
 
 @njit(cache=True)
-def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, ghosts, parallel=True, scan=True):
+def update_active(
+    V, cth, st, thr, lo, hi, halo, ra, rb, bounds, inflow, ghosts, parallel=True, scan=True
+):
     """Active columns: cells holding material, widened by ``halo`` in x and y.
+
+    Core cells count where they are at least ``thr`` thick (``cth``: cosθ, ``st``:
+    status; :func:`~runout.depthavg._measures.occupies`): the films a run leaves
+    behind do not keep their rows active.
 
     Only the previous active columns can hold material, except inflow nodes, which
     are added explicitly, and the looped ghosts of occupied cells (``ghosts``: the
@@ -56,9 +63,9 @@ def update_active(V, lo, hi, halo, ra, rb, bounds, inflow, ghosts, parallel=True
     """
     NY = V.shape[0]
     if scan and parallel:
-        _row_extents(V, lo, hi, ra, rb)
+        _row_extents(V, cth, st, thr, lo, hi, ra, rb)
     elif scan:
-        _row_extents_serial(V, lo, hi, ra, rb)
+        _row_extents_serial(V, cth, st, thr, lo, hi, ra, rb)
     else:
         for j in range(NY):
             if j < bounds[B.ROW_FIRST] or j >= bounds[B.ROW_END]:

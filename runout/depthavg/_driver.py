@@ -486,7 +486,9 @@ def advance(
             break
         # the shallow-water energy, kinetic and potential, never grows in a stable run
         # (a forced step past the Courant limit can grow it slowly, below the kinetic
-        # bound above); looked at every MECH_EVERY steps
+        # bound above); looked at every MECH_EVERY steps, over the active set (the films
+        # left outside it do not move: leaving out their potential energy only lowers
+        # the sum against the budget, which counts every cell holding material)
         if mech_budget > 0.0 and steps % MECH_EVERY == 0:
             em = cell_area * mechanical_energy(
                 new[0], new[1], new[2], z, c2, gx, gy, st, lo, hi, r0, r1, zmin, g
@@ -522,7 +524,9 @@ def advance(
                 bend_flags(gx, gy, bent, j0, j1)
         t += dt
         steps += 1
-        update_active(state[0], lo, hi, halo, ra, rb, bounds, inflow, ghosts, par, False)
+        update_active(
+            state[0], cth, st, thr, lo, hi, halo, ra, rb, bounds, inflow, ghosts, par, False
+        )
         acc[ACC_LAMBDA] = max(_row_max(lam_r, r0, r1), inflow_rate(state, c2, inflow, g, dx, dy))
         acc[ACC_KINETIC] = ke
         acc[ACC_PEAK_KINETIC] = max(acc[ACC_PEAK_KINETIC], ke)

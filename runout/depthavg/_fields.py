@@ -134,7 +134,18 @@ class FieldsMixin:
         lo[:] = PAD
         hi[:] = lay.shape[1] - PAD
         drv.update_active(
-            V, lo, hi, self.order, ra, rb, bounds, self._inflow_arrays()[:2], lay.ghosts
+            V,
+            self._geometry.cth,
+            lay.status,
+            self.wet_threshold,
+            lo,
+            hi,
+            self.order,
+            ra,
+            rb,
+            bounds,
+            self._inflow_arrays()[:2],
+            lay.ghosts,
         )
         bounds[B.WIN_J0 : B.WIN_I1 + 1] = (
             0,

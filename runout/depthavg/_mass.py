@@ -128,7 +128,8 @@ def _mass_update(
     The ``final`` stage of a step (with Heun's average ``(Vb + V1)/2`` if
     ``heun_final``) also measures the new state per row (CFL rate,
     kinetic energy, top speed and its column, moving cells, first non-finite column)
-    and the occupied columns ``ra[j]:rb[j]`` (``V1 > 0``) of these rows. (Arrays,
+    and the occupied columns ``ra[j]:rb[j]`` of these rows (cells at least ``thr``
+    thick: :func:`~runout.depthavg._measures.occupies`). (Arrays,
     not a tuple: writes through a tuple unpacked inside a Numba parfor are lost.)
     The per-cell work is branch-free over unsigned columns (vectorised); the sums and
     the top speed's column are then taken in column order, as a plain loop would.

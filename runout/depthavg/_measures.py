@@ -11,6 +11,19 @@ from numba import njit
 from runout.depthavg._reconstruct import CORE
 
 
+@njit(cache=True, forceinline=True, error_model="numpy")
+def occupies(v, cth, st, thr):
+    """Whether a cell of volume ``v`` per map area keeps its row active.
+
+    A core cell does where it is at least ``thr`` thick (bed-normal): a thinner film
+    carries no momentum and exchanges nothing with films or dry cells, so it changes
+    only next to a thicker cell, which brings it into the active set's halo. (A run
+    leaves such films wherever it passed; counting them kept the whole path active
+    after the flow had stopped.) Any other cell does as soon as it holds material.
+    """
+    return v * cth >= thr if st == CORE else v > 0.0
+
+
 @njit(cache=True, error_model="numpy")
 def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch,
                 lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r,
@@ -28,8 +41,8 @@ def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch
     vectorised pass; the sums are then taken in column order. The row's CFL rate is
     ``(r + sqrt(r² + q)) / 2`` with ``r`` and ``q`` the largest wave rate and slope term
     of its cells (:func:`cell_measures`; at least each cell's own rate, and exactly the
-    wave rate on a flat bed). Returns the occupied columns ``first, last`` (``V > 0``,
-    any status; ``lb, la`` if none).
+    wave rate on a flat bed). Returns the occupied columns ``first, last``
+    (:func:`occupies`; ``lb, la`` if none).
     """
     if la < lb:
         for i in range(np.uint64(la), np.uint64(lb)):
@@ -44,7 +57,7 @@ def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch
     slope_term = 0.0
     for i in range(la, lb):
         v = V[j, i]
-        if v > 0.0:
+        if occupies(v, cth[j, i], st[j, i], thr):
             first = min(first, i)
             last = i + 1
         if st[j, i] != CORE:
