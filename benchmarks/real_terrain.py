@@ -156,13 +156,18 @@ def run_ours(data: Path, site: str, model: str, criterion: str, coarsen: int, wo
     return record
 
 
-def run_avaframe(python: str, data: Path, sites, models, work: Path) -> list[dict]:
-    """AvaFrame com1DFA through ``avaframe_peer.py`` in its own environment."""
+def run_avaframe(
+    python: str, data: Path, sites, models, work: Path, mesh_cell_size: float | None = None
+) -> list[dict]:
+    """AvaFrame com1DFA through ``avaframe_peer.py`` in its own environment (on a mesh of
+    ``mesh_cell_size`` m, resampling the DEM, when given; at the DEM's cell size else)."""
     out = work / "avaframe_results.json"
     peer = Path(__file__).with_name("avaframe_peer.py")
+    mesh = [] if mesh_cell_size is None else ["--mesh-cell-size", repr(float(mesh_cell_size))]
     subprocess.run(
         [python, str(peer), "--data", str(data), "--sites", ",".join(sites),
-         "--models", ",".join(models), "--work", str(work / "avaframe"), "--out", str(out)],
+         "--models", ",".join(models), "--work", str(work / "avaframe"), "--out", str(out),
+         *mesh],
         check=True,
     )  # fmt: skip
     return json.loads(out.read_text())["records"]

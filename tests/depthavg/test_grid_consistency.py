@@ -1,8 +1,8 @@
 """The same scene at 1, 2 and 4 times the cell size must tell the same story.
 
 A synthetic mountain valley (5 m cells): a 35° slope, a 70° cliff band, 20° below it,
-then a 5° fan, a parabolic cross-section and gentle bumps; a 1 m Voellmy release
-(μ 0.155, ξ 4000 m/s²) near the top, run through the scene runner with
+then a 5° fan, a parabolic cross-section and gentle bumps; a 1 m release near the top,
+Voellmy (μ 0.155, ξ 4000 m/s²) and Coulomb (μ 0.45), run through the scene runner with
 ``terrain.coarsen`` = 1, 2, 4. The runout must stay within 10 % and the run's peak
 speed within 20 % of the finest grid's, and no cell whose eight neighbours were all
 reached may have a peak speed above 1.5 × the largest of its neighbours'.
@@ -19,6 +19,14 @@ import runout
 from runout.scene.raster import Raster, write_raster
 
 SPACING = 5.0
+RHEOLOGIES = {
+    "voellmy": {
+        "model": "Voellmy",
+        "friction_coefficient": 0.155,
+        "turbulence_coefficient": 4000.0,
+    },
+    "coulomb": {"model": "Coulomb", "friction_angle": math.degrees(math.atan(0.45))},
+}
 
 
 def _mountain() -> np.ndarray:
@@ -41,9 +49,9 @@ def _mountain() -> np.ndarray:
     return 1500.0 + z[None, :] + valley + bumps
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("mountain")
+@pytest.fixture(scope="module", params=sorted(RHEOLOGIES))
+def runs(request, tmp_path_factory):
+    folder = tmp_path_factory.mktemp(f"mountain_{request.param}")
     write_raster(folder / "dem.asc", Raster(_mountain(), SPACING, (0.5 * SPACING, 0.5 * SPACING)))
     release = [[[40.0, 240.0], [140.0, 240.0], [140.0, 360.0], [40.0, 360.0]]]
     results = {}
@@ -52,11 +60,7 @@ def runs(tmp_path_factory):
             "scene": {"name": f"mountain_c{factor}"},
             "terrain": {"path": str(folder / "dem.asc"), "coarsen": factor},
             "release": {"polygons": release, "thickness": 1.0},
-            "rheology": {
-                "model": "Voellmy",
-                "friction_coefficient": 0.155,
-                "turbulence_coefficient": 4000.0,
-            },
+            "rheology": RHEOLOGIES[request.param],
             "run": {"end_time": 150.0, "output_interval": 10.0},
         }
         results[factor] = runout.run(scene, output=folder / f"c{factor}.nc")
