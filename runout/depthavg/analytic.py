@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
+from scipy.sparse import diags_array
 
 from runout.constants import GRAVITY
 from runout.rheology import Rheology
@@ -19,6 +20,7 @@ from runout.rheology import Rheology
 __all__ = [
     "ArcBed",
     "coulomb_block_acceleration",
+    "lubrication_layer",
     "mangeney",
     "point_mass_on_arc_bed",
     "ritter",
@@ -229,3 +231,76 @@ def point_mass_on_arc_bed(
         raise RuntimeError(f"reference ODE failed: {sol.message}")
     t_stop = float(sol.t_events[0][0]) if sol.t_events[0].size else math.inf
     return sol.sol, t_stop
+
+
+def lubrication_layer(
+    rheology: Rheology,
+    thickness: ArrayLike,
+    spacing: float,
+    times: ArrayLike,
+    *,
+    rtol: float = 1e-7,
+    atol: float = 1e-9,
+) -> NDArray[np.float64]:
+    """A slow layer on a flat bed between two walls: the inertia-less limit.
+
+    Where inertia is negligible (the late, slow phase of a viscous or viscoplastic
+    slump), the depth-averaged momentum balance reduces to the steady-flow law: the
+    layer moves at the mean velocity of steady uniform flow driven by its own surface
+    slope, ``Ū = rheology.mean_velocity(h, asin|∂h/∂x|)``, and
+    ``∂h/∂t + ∂(h Ū)/∂x = 0`` (lubrication theory; for Bingham,
+    ``h Ū = ρ g |∂h/∂x| Y² (3h − Y) / (6 μ_B)`` with ``Y = h − τ_y / (ρ g |∂h/∂x|)``,
+    Liu & Mei 1989, Balmforth et al. 2006). This is the same closure the solver uses
+    (Buckingham's cubic for Bingham), so it is the reference for the solver's slow
+    phase: a deposit may move on only as fast as this.
+
+    Finite volumes on the cells of ``thickness`` (the face's depth the mean of its two
+    cells, its slope their difference over ``spacing``; slopes steeper than 1 are
+    taken as 1), no flux through the two ends, integrated by scipy's BDF with a banded
+    Jacobian.
+
+    Parameters
+    ----------
+    rheology : Rheology
+        A model with a steady uniform flow (``mean_velocity``).
+    thickness : array_like
+        Thickness of the cells at ``times[0]`` (m), >= 0.
+    spacing : float
+        Cell size (m), > 0.
+    times : array_like
+        Increasing times (s) at which to return the thickness; the first is the start.
+
+    Returns
+    -------
+    ndarray, shape (len(times), len(thickness))
+        The thickness of the cells at ``times``.
+    """
+    h0 = np.asarray(thickness, dtype=float)
+    t = np.asarray(times, dtype=float)
+    if h0.ndim != 1 or h0.size < 2 or np.any(~np.isfinite(h0)) or np.any(h0 < 0.0):
+        raise ValueError("thickness must be a 1-D array of at least 2 finite values >= 0")
+    if not spacing > 0.0:
+        raise ValueError(f"spacing must be > 0, got {spacing}")
+    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0.0):
+        raise ValueError("times must be at least 2 increasing values")
+
+    def flux(h):
+        slope = np.diff(h) / spacing
+        depth = 0.5 * (h[1:] + h[:-1])
+        angle = np.minimum(np.degrees(np.arcsin(np.minimum(np.abs(slope), 1.0))), 89.9)
+        q = -np.sign(slope) * depth * np.asarray(rheology.mean_velocity(depth, angle))
+        return np.concatenate(([0.0], q, [0.0]))
+
+    def rate(_t, h):
+        q = flux(np.maximum(h, 0.0))
+        return -(q[1:] - q[:-1]) / spacing
+
+    n = h0.size
+    pattern = diags_array([np.ones(n - abs(k)) for k in range(-2, 3)], offsets=range(-2, 3))
+    sol = solve_ivp(
+        rate, (t[0], t[-1]), h0, method="BDF", t_eval=t, jac_sparsity=pattern,
+        rtol=rtol, atol=atol,
+    )  # fmt: skip
+    if not sol.success:
+        raise RuntimeError(f"the lubrication reference failed: {sol.message}")
+    return sol.y.T.copy()

@@ -19,12 +19,13 @@ from landlab import RasterModelGrid
 
 from runout.constants import GRAVITY
 from runout.depthavg import DepthAveragedFlow
+from runout.depthavg.analytic import lubrication_layer
 from runout.rheology import Bingham, Coulomb
 
 WET = 1e-4  # m: the default wet threshold
 
 
-def _slump(rheology, length, height, dx, extent, t_end):
+def _slump(rheology, length, height, dx, extent, t_end, snapshot_at=math.inf):
     n = round(extent / dx)
     grid = RasterModelGrid((3, n + 2), xy_spacing=dx, xy_of_lower_left=(-dx, 0.0))
     grid.add_zeros("topographic__elevation", at="node")
@@ -34,16 +35,20 @@ def _slump(rheology, length, height, dx, extent, t_end):
     flow = DepthAveragedFlow(grid, rheology)  # the defaults
     x = grid.x_of_node.reshape(3, -1)[1, 1:-1]
     fronts = []
+    snapshot = {}
 
     def row(name):
         return grid.at_node[name].reshape(3, -1)[1, 1:-1]
 
     def front(f):
         fronts.append((f.time, x[row("flow__thickness") > WET].max() + 0.5 * dx))
+        if f.time >= snapshot_at and not snapshot:
+            snapshot.update(time=f.time, thickness=row("flow__thickness").copy(), x=x)
 
     end = flow.run_until(t_end, output_interval=0.05, callback=front)
     times, positions = np.array(fronts).T
     t95 = times[np.argmax(positions >= 0.95 * positions[-1])]
+    flow.fronts, flow.snapshot = np.array(fronts), snapshot
     return flow, row, end, t95, positions[-1]
 
 
@@ -76,7 +81,7 @@ def test_coulomb_slump_comes_to_rest_statically_admissible():
 def _bingham_slump():
     tau, length, height, dx = 400.0, 4.0, 1.0, 0.05
     mud = Bingham(yield_stress=tau, viscosity=300.0, density=2000.0)
-    flow, row, end, t95, front = _slump(mud, length, height, dx, 20.0, 200.0)
+    flow, row, end, t95, front = _slump(mud, length, height, dx, 20.0, 200.0, snapshot_at=30.0)
     return flow, row, end, t95, front, tau, length * height, dx, mud.density
 
 
@@ -102,15 +107,46 @@ def test_bingham_slump_comes_to_rest_statically_admissible(bingham_slump):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="at rest at 71.7 s, 2.6 times t95 = 27.6 s (dx = 5 cm): from 25 s to 70 s the "
-    "front still advances 9.10 -> 9.65 m; after 47 s the cells move below 1 mm/s but "
-    "thicknesses still change by 1-3 cm per 5 s: mass crosses faces of held or nearly "
-    "held cells through HLL's diffusive flux. Tried: upwind advective mass flux on faces "
-    "whose step the yield stress holds (no diffusion there): 77.9 s, 2.78 x t95 (the "
-    "crossing is on faces it does not hold); locking every face between two held cells: "
-    "66.3 s, 2.51 x, but the deposit then holds 1.18 x what the yield stress can (cell and "
-    "face balances disagree)",
+    reason="at rest at 71.7 s, 2.6 times t95 = 27.6 s (dx = 5 cm); the front advances "
+    "9.28 -> 9.68 m after 30 s, where the inertia-less limit of the same closure keeps it "
+    "(test below). That limit itself does not meet this criterion either: run from the "
+    "released column (lubrication_layer; benchmarks/depthavg_bingham_creep.py), its front "
+    "reaches 95 % of its 300 s value at 52.5 s (dx 5 cm; 51.0 s at 2.5 cm) and still "
+    "advances at 300 s (9.45 -> 9.50 m from 200 to 300 s; 9.40 -> 9.475 m), cells at "
+    "0.4-1.3 mm/s: near the yield profile the flux goes as "
+    "the square of the sheared depth Y, which vanishes there, so the approach to rest "
+    "slows as it nears it. Tried before: no "
+    "diffusion on faces the yield stress holds (77.9 s); locking every face between two "
+    "held cells (66.3 s, but the deposit then holds 1.18 x what the yield stress can)",
 )
 def test_bingham_slump_comes_to_rest_within_twice_its_front_time(bingham_slump):
     _, _, end, t95, *_ = bingham_slump
     assert end <= 2.0 * t95
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the slow phase is faster than its inertia-less limit: from the solver's own "
+    "state at 30 s (front 9.275 m), the lubrication limit of the same closure keeps the "
+    "front at 9.275 m for the next 40 s, while the solver's front reaches 9.575 m at 50 s "
+    "and 9.675 m at 70 s (dx = 5 cm): HLL's inviscid diffusion moves mass across faces "
+    "that the yield stress nearly holds, faster than a slow Bingham layer can",
+)
+def test_bingham_slump_creeps_no_faster_than_its_inertia_less_limit(bingham_slump):
+    flow, *_, dx, _ = bingham_slump
+    snap = flow.snapshot
+    t0, x = snap["time"], snap["x"]
+    times = t0 + np.array([0.0, 20.0, 40.0])
+    mud = Bingham(yield_stress=400.0, viscosity=300.0, density=2000.0)
+    reference = lubrication_layer(mud, snap["thickness"], dx, times)
+
+    def front_of(h):
+        return x[h > WET].max() + 0.5 * dx
+
+    fronts = flow.fronts
+    ours = [fronts[np.argmin(np.abs(fronts[:, 0] - t)), 1] for t in times[1:]]
+    limit = [front_of(h) for h in reference[1:]]
+    for t, a, b in zip(times[1:], ours, limit, strict=True):
+        print(f"t = {t:.1f} s: front {a:.3f} m, inertia-less limit {b:.3f} m "
+              f"(both from {front_of(snap['thickness']):.3f} m at {t0:.2f} s)")  # fmt: skip
+    assert np.all(np.array(ours) <= np.array(limit) + dx)
