@@ -255,9 +255,9 @@ def lubrication_layer(
     phase: a deposit may move on only as fast as this.
 
     Finite volumes on the cells of ``thickness`` (the face's depth the mean of its two
-    cells, its slope their difference over ``spacing``; slopes steeper than 1 are
-    taken as 1), no flux through the two ends, integrated by scipy's BDF with a banded
-    Jacobian.
+    cells, its slope their difference over ``spacing``, taken as the sine of at most
+    89.9°: a face that steep is far from the slow limit anyway), no flux through the two
+    ends, integrated by scipy's BDF with a banded Jacobian.
 
     Parameters
     ----------

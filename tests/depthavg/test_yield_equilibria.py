@@ -46,6 +46,8 @@ def _slump(rheology, length, height, dx, extent, t_end, snapshot_at=math.inf):
             snapshot.update(time=f.time, thickness=row("flow__thickness").copy(), x=x)
 
     end = flow.run_until(t_end, output_interval=0.05, callback=front)
+    if not snapshot:  # at rest before ``snapshot_at``: its final state
+        snapshot.update(time=end, thickness=row("flow__thickness").copy(), x=x)
     times, positions = np.array(fronts).T
     t95 = times[np.argmax(positions >= 0.95 * positions[-1])]
     flow.fronts, flow.snapshot = np.array(fronts), snapshot
