@@ -159,6 +159,7 @@ def main(argv=None) -> int:
                 keep("runout", f"r{n}", site, model, rec)
     if args.avaframe_python:
         started = time.perf_counter()
+        # one mesh size per AvaFrame call: the four DEMs' cells agree to 2e-6 (4.99768 m)
         spacing = read_raster(args.data / sites[0] / "dem.asc").spacing
         runs = [("c1", args.data, None)]
         for n in factors:

@@ -57,7 +57,8 @@ def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch
     slope_term = 0.0
     for i in range(la, lb):
         v = V[j, i]
-        if occupies(v, cth[j, i], st[j, i], thr):
+        occupied = occupies(v, cth[j, i], st[j, i], thr)
+        if occupied:
             first = min(first, i)
             last = i + 1
         if st[j, i] != CORE:
@@ -70,7 +71,7 @@ def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch
             continue
         # (films, thinner than ``thr``, carry no momentum and cannot move during the
         # step: no CFL rate, energy or speed; nor do they keep the row active)
-        if v * cth[j, i] < thr:
+        if not occupied:
             continue
         moving = px != 0.0 or py != 0.0
         row = add_cell(row, i, moving, scratch[0, i], scratch[1, i], scratch[2, i])
