@@ -16,12 +16,18 @@ are those of ``benchmarks/avaframe_peer.py`` (the same definitions on both sides
   threshold × cell area (planar);
 * spikes: among cells whose eight neighbours were all reached, the largest ratio of a
   cell's peak speed to the largest of its neighbours' (the real-terrain issue asks for
-  none above 1.5).
+  none above 1.5);
+* free fall: the cells (reached) whose peak speed exceeds 1.05 × free fall from twice
+  the release's height above its highest cell, and the largest ratio to that bound (the
+  check of the slope stability map, :mod:`runout.bench.stability_slopes`, see
+  :func:`free_fall_excess`).
 
 ``--avaframe-python /path/to/avaframe-venv/bin/python`` runs AvaFrame in the same
 benchmark run (through ``benchmarks/avaframe_peer.py``, in AvaFrame's own virtual
 environment), so that both wall times come from one sitting; ``--avaframe-json`` reuses
-the results of an earlier peer run instead. Example::
+the results of an earlier peer run instead; ``--remeasure`` recomputes the metrics of the
+records in ``--out`` from that run's result files in ``--work`` (after a metric is added
+or changed; nothing is run, wall times are kept). Example::
 
     python benchmarks/real_terrain.py --data ../shared/data/real-terrain \\
         --avaframe-python /work/ava/bin/python --out benchmarks/results/real_terrain.json
@@ -42,6 +48,7 @@ import numpy as np
 from matplotlib.path import Path as PolygonPath
 
 import runout
+from runout.constants import GRAVITY
 
 MODELS = {
     "coulomb": {"model": "Coulomb", "friction_angle": math.degrees(math.atan(0.45))},
@@ -107,6 +114,43 @@ def speed_spike(speed: np.ndarray, reached: np.ndarray, floor: float = 0.0) -> f
     return float(np.nanmax(ratio))
 
 
+def free_fall_excess(ds, polygons, thickness: float = 1.0, tolerance: float = 0.05):
+    """Cells faster than free fall from twice the release's height above its top.
+
+    The bound of the slope stability map on a real DEM: ``(1 + tolerance)
+    √(2 g (z_head − z_low))`` with ``z_head`` the largest ``z_up + 2 h₀ cosθ`` over the
+    cells whose centre lies in the release polygons (``z_up``, ``z_low`` a cell's highest
+    and lowest point on its tangent plane, ``z ± ½ Δx (|∂z/∂x| + |∂z/∂y|)``). On a
+    frictionless plane a dam break's edges reach it exactly; resistance only lowers it.
+    Returns the number of reached cells (peak thickness at least the arrival threshold)
+    above it and the largest ratio of peak speed to it.
+    """
+    x, y = ds["x"].values, ds["y"].values
+    z = ds["topographic__elevation"].values
+    dx = float(abs(x[1] - x[0]))
+    zy, zx = np.gradient(z, dx)
+    reach = 0.5 * dx * (np.abs(zx) + np.abs(zy))
+    cos = 1.0 / np.sqrt(1.0 + zx**2 + zy**2)
+    X, Y = np.meshgrid(x, y)
+    inside = np.zeros(z.shape, dtype=bool)
+    points = np.column_stack([X.ravel(), Y.ravel()])
+    for polygon in polygons:
+        inside |= PolygonPath(np.asarray(polygon)).contains_points(points).reshape(z.shape)
+    top = np.where(inside & np.isfinite(z + reach), z + reach + 2.0 * thickness * cos, -np.inf)
+    z_head = float(np.max(top))
+    with np.errstate(invalid="ignore"):
+        bound = (1.0 + tolerance) * np.sqrt(
+            2.0 * GRAVITY * np.clip(z_head - (z - reach), 0.0, None)
+        )
+    speed = np.nan_to_num(ds["flow__speed_max"].values)
+    reached = np.nan_to_num(ds["flow__thickness_max"].values) >= ds.attrs.get(
+        "run_arrival_threshold", 0.01
+    )
+    checked = reached & np.isfinite(bound) & (bound > 0.0)
+    ratio = np.divide(speed, bound, out=np.zeros_like(speed), where=checked)
+    return int(np.count_nonzero(ratio > 1.0)), float(ratio.max())
+
+
 def metrics(ds, polygons) -> dict:
     """The benchmark's numbers of one result Dataset."""
     xt, yt, zt = release_top(ds, polygons)
@@ -118,12 +162,15 @@ def metrics(ds, polygons) -> dict:
         abs(ds["x"].values[1] - ds["x"].values[0]) * abs(ds["y"].values[1] - ds["y"].values[0])
     )
     dist = np.hypot(X - xt, Y - yt)
+    over_free_fall = free_fall_excess(ds, polygons)
     out = {
         "peak_speed": float(speed.max()),
         "peak_pressure_kPa": float(np.nanmax(ds["flow__pressure_max"].values)) / 1e3,
         "peak_thickness": float(h.max()),
         "spike": speed_spike(speed, h >= ds.attrs.get("run_arrival_threshold", 0.01)),
         "spike_1ms": speed_spike(speed, h >= ds.attrs.get("run_arrival_threshold", 0.01), 1.0),
+        "free_fall_cells": over_free_fall[0],
+        "free_fall_ratio": over_free_fall[1],
         "simulated_time": float(ds.attrs.get("summary_simulated_time", math.nan)),
         "wall_time": float(ds.attrs.get("wall_time", math.nan)),
         "status": ds.attrs.get("status"),
@@ -217,6 +264,34 @@ def table(ours: list[dict], peers: dict) -> str:
     return head + "\n".join(rows) + "\n"
 
 
+def remeasure(data: Path, work: Path | None, out: Path) -> int:
+    """Recompute the metrics of the records in ``out`` from the result files in ``work``.
+
+    Each record's file is ``work / <site>_<model>_<criterion>_c<coarsen>.nc`` (the name
+    :func:`run_ours` gives it); the records keep their wall times. The table is rebuilt.
+    """
+    import xarray as xr
+
+    if work is None or not work.is_dir():
+        print(f"--remeasure needs --work, the directory of the run's files: {work}",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    results = json.loads(out.read_text())
+    for rec in results["ours"]:
+        name = f"{rec['site']}_{rec['model']}_{rec['criterion']}_c{rec['coarsen']}.nc"
+        polygons = json.loads((data / rec["site"] / "release.json").read_text())["polygons"]
+        with xr.open_dataset(work / name) as ds:
+            measured = metrics(ds, polygons)
+        for key in ("wall_time", "simulated_time", "status"):
+            measured.pop(key, None)
+        rec.update(measured)
+    peers = {tuple(k.split("/")): v for k, v in results["avaframe"].items()}
+    results["table"] = table(results["ours"], peers)
+    out.write_text(json.dumps(results, indent=1))
+    print(results["table"])
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=Path("../shared/data/real-terrain"))
@@ -228,7 +303,14 @@ def main(argv=None) -> int:
     parser.add_argument("--avaframe-json", type=Path, help="results of an earlier peer run")
     parser.add_argument("--work", type=Path, help="directory for the result files")
     parser.add_argument("--out", type=Path, default=Path("real_terrain.json"))
+    parser.add_argument(
+        "--remeasure",
+        action="store_true",
+        help="recompute the metrics of the records in --out from the files in --work",
+    )
     args = parser.parse_args(argv)
+    if args.remeasure:
+        return remeasure(args.data, args.work, args.out)
     if not args.data.is_dir():
         print(f"no real-terrain data at {args.data}", file=sys.stderr)
         return 2

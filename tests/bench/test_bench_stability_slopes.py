@@ -57,17 +57,24 @@ def test_yield_criteria_stop_the_release(slope_map):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured (solver defaults, first order, 1 m cells along the bed): a drained tail "
-    "cell keeps accelerating in place -- Frictionless 80°: 7.72 m/s half a metre above the "
-    "release, 1.99 x the shallow-water bound 3.88 m/s (Coulomb 1.91 x, Voellmy 1.11 x; "
-    "60°→flat: 1.21 x, 1.04 x); it shrinks with the cells (80°, 0.5 and 0.25 m cells: "
-    "1.49 x and 1.15 x). It is all that is left silently wrong in the full map: 12 of 72 "
-    "runs (Frictionless 7, Coulomb 4, Voellmy 1; second order 4 of 72). Traced before the "
-    "creep fix: the tail cell's momentum update is exact (gain 0.2996 m/s a step against "
-    "g sinθ dt = 0.3021), its material stays at the cell's centre 0.36 s too long. (The "
-    "creep of viscous and yield films upslope above the reachable height, 22 runs, was "
-    "HLL's diffusion of depth on bed-parallel faces: fixed by no uphill mass flux against "
-    "the face velocities where the surface runs with the bed.)",
+    reason="measured (solver defaults, first order, 1 m cells along the bed): the release's "
+    "rear is smeared upslope of where its material is, and the smeared material has the "
+    "speed of the layer, which accelerates as a whole at g sinθ -- Frictionless 80°: "
+    "7.72 m/s in the cell above the release, 1.99 x the bound there (free fall from "
+    "z_r + 2 h0 cosθ, 3.88 m/s with the 5 %), and 1.3-1.7 x in the release's top cells "
+    "while they still hold 0.28-0.39 m (exact: the rear edge runs 2c0 = 3.7 m/s slower "
+    "than the layer; the scheme resolves that fan, of length ~6 h0/tanθ = 2.1 m, over "
+    "two cells). It is all that is left silently wrong in the full map: 12 of 72 runs "
+    "(Frictionless 7, Coulomb 4, Voellmy 1; second order 4 of 72). Not the time step: "
+    "CFL 0.2 / 0.4 / 0.8 / 1.0 give 1.96 / 1.99 / 1.98 / 1.93 x. It converges with the "
+    "cells: 80° Frictionless 1.99 / 1.50 / 1.15 / 1.03 x at 1 / 0.5 / 0.25 / 0.125 m "
+    "cells (Coulomb 1.91 / 1.45 / 1.10 / 0.98 x); second order at 1 m: 1.18 x. On the "
+    "four real-terrain sites (5 m cells, 1 m release) the same appears with Coulomb "
+    "mu 0.45 in 1-8 cells per site at the release tops on 40-56° slopes, at most "
+    "1.46 x the same bound from the highest release cell (avaGar), and nowhere with "
+    "Voellmy. (The creep of viscous and yield films upslope above the reachable height, "
+    "22 runs, was HLL's diffusion of depth on bed-parallel faces: fixed by no uphill "
+    "mass flux against the face velocities where the surface runs with the bed.)",
 )
 def test_slope_silently_wrong_class_is_empty(slope_map):
     assert not [r for r in slope_map if r["status"] == "silently-wrong"]
