@@ -73,6 +73,29 @@ def open_slope(
     return grid
 
 
+def inflow_channel(
+    inflow: float, drop: float, friction_angle: float, nx: int = 45, ramp: float = 16.0,
+    closed_from: float | None = None,
+) -> DepthAveragedFlow:  # fmt: skip
+    """The continuum of :func:`wall_channel`: a 2 m wide channel (one row of 2 m cells
+    between closed edges) whose first ``ramp`` m fall by ``drop`` m onto a level bed, a
+    constant ``inflow`` (m³/s) entering at rest at x = 2 m, Coulomb ``friction_angle``;
+    the nodes from x = ``closed_from`` on closed (a wall across the channel; none by
+    default)."""
+    grid = RasterModelGrid((3, nx), xy_spacing=2.0)
+    x = grid.x_of_node
+    grid.add_field("topographic__elevation", np.where(x < ramp, drop * (ramp - x) / ramp, 0.0),
+                   at="node")  # fmt: skip
+    grid.add_zeros("flow__thickness", at="node")
+    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+    if closed_from is not None:
+        grid.status_at_node[x >= closed_from] = grid.BC_NODE_IS_CLOSED
+    flow = coulomb_flow(grid, friction_angle=friction_angle)
+    core = np.asarray(grid.status_at_node) == grid.BC_NODE_IS_CORE
+    flow.add_inflow(np.flatnonzero((x == 2.0) & core), [0.0, 1e3], [inflow, inflow])
+    return flow
+
+
 def wall_channel(
     inflow: float, drop: float, wall_x: float = 46.0, grain_diameter: float = 0.3,
     friction_angle: float = 0.25, nx: int = 45, ramp: float = 16.0,
@@ -96,15 +119,7 @@ def wall_channel(
     from runout.coupling import CoupledFlow, Zone, default_grain_material
     from runout.dem import Box, Plane
 
-    grid = RasterModelGrid((3, nx), xy_spacing=2.0)
-    x = grid.x_of_node
-    grid.add_field("topographic__elevation", np.where(x < ramp, drop * (ramp - x) / ramp, 0.0),
-                   at="node")  # fmt: skip
-    grid.add_zeros("flow__thickness", at="node")
-    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
-    flow = coulomb_flow(grid, friction_angle=friction_angle)
-    core = np.asarray(grid.status_at_node) == grid.BC_NODE_IS_CORE
-    flow.add_inflow(np.flatnonzero((x == 2.0) & core), [0.0, 1e3], [inflow, inflow])
+    flow = inflow_channel(inflow, drop, friction_angle, nx=nx, ramp=ramp)
     wall = Box(center=(wall_x + 0.5, 2.0, 3.0), half_extents=(0.5, 1.0, 3.0))
     sides = [
         Plane(point=(wall_x - 10.0, 1.0, 0.0), normal=(0.0, 1.0, 0.0)),
