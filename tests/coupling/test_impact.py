@@ -63,7 +63,10 @@ def test_bad_arguments_are_refused():
 @pytest.fixture(scope="module")
 def impact():
     """A stream at Fr ≈ 2.15 against a DEM wall 21 m into the zone (0.4 m grains, the
-    zone's default contact law)."""
+    zone's default contact law). The stream is 2.5 grains deep, below the five the README
+    recommends: it checks the force at a test's cost, not the bore (in the benchmark a
+    stream 2.5 grains deep slowed as one pack, its force 1.08 of the balance; 4.9 deep it
+    formed the jump's bore, 0.90)."""
     coupled, width = wall_channel(14.0, 1.5, wall_x=50.0, grain_diameter=0.4)
     return coupled, measure_impact(coupled, 10.5, width), width
 
