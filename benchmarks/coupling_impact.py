@@ -3,8 +3,8 @@
 Scene (``tests/coupling/scenes.py``, :func:`wall_channel`): a 2 m wide channel of 2 m
 cells, a ramp onto a level bed, a constant inflow entering at rest; a DEM zone from
 x = 29 m holding a wall across the channel (a :class:`runout.dem.Box`) and the channel's
-sides (two planes). The continuum is Coulomb; the grains (0.15–0.3 m: at most a fifth of
-the stream's depth, see :data:`CASES`) take the zone's default contact law (contact and
+sides (two planes). The continuum is Coulomb; the grains (0.15–0.3 m: about a fifth of
+the stream's depth or less, see :data:`CASES`) take the zone's default contact law (contact and
 rolling friction the continuum's ``tan φ``) made for an impact at :data:`IMPACT_SPEED`.
 Each case's inflow, drop and friction angle set the Froude number of the stream reaching
 the zone: φ = 0.25° keeps the stream on the level bed nearly steady; the slower cases
@@ -66,12 +66,13 @@ CASES = [  # (inflow m³/s, drop m, wall x m, t_end s, friction angle °, grain 
     (12.0, 0.0, 70.0, 24.0, 2.0, 0.3),
     (8.0, 0.0, 70.0, 26.0, 3.0, 0.3),
 ]
-"""The grains are at most a fifth of the stream's depth (0.74 m and 1.06 m in the first
-two cases, about 1.5–1.8 m in the others). With 0.3 m grains the 0.74 m stream, 2.5
-grains deep, formed no bore: the pack slowed as a whole, its deceleration running
-upstream at 12.5 m/s against the jump's 2.1 m/s; 0.15 m grains (4.9 deep) made one at
-2.02 m/s. Depth in grains is not all of it: the 0.3 m grains of the slower cases, 4.9–6.1
-deep, still slow as a pile whose edge runs at 5.6–22 m/s."""
+"""The grains are about a fifth of the stream's depth or less, 4.9–6.1 grains deep (the
+stream 0.74 m and 1.06 m deep in the first two cases, about 1.5–1.8 m in the others).
+With 0.3 m grains the 0.74 m stream, 2.5 grains deep, formed no bore: the pack slowed as
+a whole, its deceleration running upstream at 12.5 m/s against the jump's 2.1 m/s; 0.15 m
+grains (4.9 deep) made one at 2.02 m/s. Depth in grains is not all of it: the 0.3 m
+grains of the slower cases, 4.9–6.1 deep, still slow as a pile whose edge runs at
+5.6–22 m/s."""
 
 IMPACT_SPEED = 8.0
 """m/s the grains' stiffness is made for (the zone's default is made for the fastest
