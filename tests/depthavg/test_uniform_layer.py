@@ -37,11 +37,14 @@ TIMES = np.array([0.25, 0.5, 1.0, 2.0, 4.0, 30.0])
 @pytest.mark.parametrize("name", list(MODELS))
 def test_interior_speed_follows_the_ode_to_steady_state(name, order):
     model = MODELS[name]
-    # 1 m cells: the CFL step (~0.1 s) resolves the fastest relaxation (~0.35 s)
-    grid = channel(3000, 3000.0, 0.0, slope=SLOPE)
+    # 1 m cells: the CFL step (~0.1 s) resolves the fastest relaxation (~0.35 s). A
+    # 600 m layer: at 30 s its ends have disturbed it (by 1e-12 of its depth) up to
+    # 420 m and from 723 m on, its centroid at 518-564 m (a 1600 m layer in a 3000 m
+    # channel gave the same centre speeds to 6e-14 m/s at 2.6 times the cost)
+    grid = channel(1000, 1000.0, 0.0, slope=SLOPE)
     c = math.cos(math.radians(SLOPE))
     xi = grid.x_of_node / c
-    release(grid, (xi > 200.0) & (xi < 1800.0), DEPTH)
+    release(grid, (xi > 200.0) & (xi < 800.0), DEPTH)
     flow = DepthAveragedFlow(grid, model, order=order)
     exact = uniform_layer_speed(model, DEPTH, SLOPE, TIMES)
     got = []
