@@ -79,16 +79,21 @@ def scene_for(data: Path, site: str, model: str, criterion: str, coarsen: int) -
     }
 
 
-def release_top(ds, polygons) -> tuple[float, float, float]:
-    """Position and elevation of the highest cell whose centre lies in the polygons."""
+def release_cells(ds, polygons) -> np.ndarray:
+    """At each node of the result: whether its cell's centre lies in the polygons."""
     X, Y = np.meshgrid(ds["x"].values, ds["y"].values)
-    z = ds["topographic__elevation"].values
-    inside = np.zeros(z.shape, dtype=bool)
+    inside = np.zeros(X.shape, dtype=bool)
     points = np.column_stack([X.ravel(), Y.ravel()])
     for polygon in polygons:
-        inside |= PolygonPath(np.asarray(polygon)).contains_points(points).reshape(z.shape)
-    inside &= np.isfinite(z)
-    k = np.unravel_index(np.argmax(np.where(inside, z, -np.inf)), z.shape)
+        inside |= PolygonPath(np.asarray(polygon)).contains_points(points).reshape(X.shape)
+    return inside
+
+
+def release_top(ds, inside: np.ndarray) -> tuple[float, float, float]:
+    """Position and elevation of the highest release cell (``inside``: :func:`release_cells`)."""
+    X, Y = np.meshgrid(ds["x"].values, ds["y"].values)
+    z = ds["topographic__elevation"].values
+    k = np.unravel_index(np.argmax(np.where(inside & np.isfinite(z), z, -np.inf)), z.shape)
     return float(X[k]), float(Y[k]), float(z[k])
 
 
@@ -114,28 +119,23 @@ def speed_spike(speed: np.ndarray, reached: np.ndarray, floor: float = 0.0) -> f
     return float(np.nanmax(ratio))
 
 
-def free_fall_excess(ds, polygons, thickness: float = 1.0, tolerance: float = 0.05):
+def free_fall_excess(ds, inside: np.ndarray, thickness: float = 1.0, tolerance: float = 0.05):
     """Cells faster than free fall from twice the release's height above its top.
 
     The bound of the slope stability map on a real DEM: ``(1 + tolerance)
     √(2 g (z_head − z_low))`` with ``z_head`` the largest ``z_up + 2 h₀ cosθ`` over the
-    cells whose centre lies in the release polygons (``z_up``, ``z_low`` a cell's highest
+    release cells ``inside`` (:func:`release_cells`; ``z_up``, ``z_low`` a cell's highest
     and lowest point on its tangent plane, ``z ± ½ Δx (|∂z/∂x| + |∂z/∂y|)``). On a
     frictionless plane a dam break's edges reach it exactly; resistance only lowers it.
     Returns the number of reached cells (peak thickness at least the arrival threshold)
     above it and the largest ratio of peak speed to it.
     """
-    x, y = ds["x"].values, ds["y"].values
+    x = ds["x"].values
     z = ds["topographic__elevation"].values
     dx = float(abs(x[1] - x[0]))
     zy, zx = np.gradient(z, dx)
     reach = 0.5 * dx * (np.abs(zx) + np.abs(zy))
     cos = 1.0 / np.sqrt(1.0 + zx**2 + zy**2)
-    X, Y = np.meshgrid(x, y)
-    inside = np.zeros(z.shape, dtype=bool)
-    points = np.column_stack([X.ravel(), Y.ravel()])
-    for polygon in polygons:
-        inside |= PolygonPath(np.asarray(polygon)).contains_points(points).reshape(z.shape)
     top = np.where(inside & np.isfinite(z + reach), z + reach + 2.0 * thickness * cos, -np.inf)
     z_head = float(np.max(top))
     with np.errstate(invalid="ignore"):
@@ -153,7 +153,8 @@ def free_fall_excess(ds, polygons, thickness: float = 1.0, tolerance: float = 0.
 
 def metrics(ds, polygons) -> dict:
     """The benchmark's numbers of one result Dataset."""
-    xt, yt, zt = release_top(ds, polygons)
+    inside = release_cells(ds, polygons)
+    xt, yt, zt = release_top(ds, inside)
     X, Y = np.meshgrid(ds["x"].values, ds["y"].values)
     z = ds["topographic__elevation"].values
     h = np.nan_to_num(ds["flow__thickness_max"].values)
@@ -162,7 +163,7 @@ def metrics(ds, polygons) -> dict:
         abs(ds["x"].values[1] - ds["x"].values[0]) * abs(ds["y"].values[1] - ds["y"].values[0])
     )
     dist = np.hypot(X - xt, Y - yt)
-    over_free_fall = free_fall_excess(ds, polygons)
+    over_free_fall = free_fall_excess(ds, inside)
     out = {
         "peak_speed": float(speed.max()),
         "peak_pressure_kPa": float(np.nanmax(ds["flow__pressure_max"].values)) / 1e3,
