@@ -19,19 +19,23 @@ from __future__ import annotations
 
 import json
 import platform
+import sys
 from pathlib import Path
 
 import numpy as np
-from landlab import RasterModelGrid
 
-import runout
-from runout.depthavg import DepthAveragedFlow
-from runout.depthavg.analytic import lubrication_layer
-from runout.rheology import Bingham
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # runout and the test scenes from this tree
 
-RESULTS = Path(__file__).resolve().parent / "results"
-MUD = Bingham(yield_stress=400.0, viscosity=300.0, density=2000.0)
-LENGTH, HEIGHT, EXTENT, DX, WET = 4.0, 1.0, 20.0, 0.05, 1e-4
+import runout  # noqa: E402
+from runout.depthavg import DepthAveragedFlow  # noqa: E402
+from runout.depthavg.analytic import lubrication_layer  # noqa: E402
+from tests.depthavg.scenes import BINGHAM_COLUMN, slump  # noqa: E402
+from tests.depthavg.scenes import BINGHAM_MUD as MUD  # noqa: E402
+
+RESULTS = ROOT / "benchmarks" / "results"
+(LENGTH, HEIGHT, DX), EXTENT = BINGHAM_COLUMN, 20.0
+WET = 1e-4  # m: the default wet threshold, the fronts' thickness
 
 
 def front(h: np.ndarray, dx: float) -> float:
@@ -42,12 +46,7 @@ def front(h: np.ndarray, dx: float) -> float:
 
 def solver_slump(snapshots=(20.0, 30.0, 40.0)) -> dict:
     """The solver's slump: fronts every 0.05 s, the rest time, profiles at ``snapshots``."""
-    n = round(EXTENT / DX)
-    grid = RasterModelGrid((3, n + 2), xy_spacing=DX, xy_of_lower_left=(-DX, 0.0))
-    grid.add_zeros("topographic__elevation", at="node")
-    h = grid.add_zeros("flow__thickness", at="node")
-    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
-    h[(grid.status_at_node == 0) & (grid.x_of_node < LENGTH)] = HEIGHT
+    grid = slump(LENGTH, HEIGHT, DX, EXTENT)
     flow = DepthAveragedFlow(grid, MUD)
     fronts, profiles = [], {}
 

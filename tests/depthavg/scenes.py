@@ -7,6 +7,8 @@ import math
 import numpy as np
 from landlab import RasterModelGrid
 
+from runout.rheology import Bingham
+
 
 def channel(
     n: int,
@@ -63,3 +65,22 @@ def release(grid: RasterModelGrid, where: np.ndarray, thickness: float) -> None:
     """Put ``thickness`` (bed-normal) on the core nodes where ``where`` holds."""
     core = grid.status_at_node == grid.BC_NODE_IS_CORE
     grid.at_node["flow__thickness"][core & where] = thickness
+
+
+def slump(length: float, height: float, dx: float, extent: float) -> RasterModelGrid:
+    """A column ``length`` m long and ``height`` m high against the closed west wall of a
+    flat channel ``extent`` m long (one row of ``dx`` cells between walls, closed ends)."""
+    n = round(extent / dx)
+    grid = RasterModelGrid((3, n + 2), xy_spacing=dx, xy_of_lower_left=(-dx, 0.0))
+    grid.add_zeros("topographic__elevation", at="node")
+    grid.add_zeros("flow__thickness", at="node")
+    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+    release(grid, grid.x_of_node < length, height)
+    return grid
+
+
+BINGHAM_MUD = Bingham(yield_stress=400.0, viscosity=300.0, density=2000.0)
+"""The mud of the Bingham slump (tests/depthavg/test_yield_equilibria.py and
+benchmarks/depthavg_bingham_creep.py)."""
+BINGHAM_COLUMN = (4.0, 1.0, 0.05)
+"""Its column: length (m), height (m), and the cell size (m)."""

@@ -12,26 +12,26 @@ for a Bingham one (the yield profile ``h² = 2τ_y (L − x)/(ρ g)``).
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from landlab import RasterModelGrid
 
 from runout.constants import GRAVITY
 from runout.depthavg import DepthAveragedFlow
 from runout.depthavg.analytic import lubrication_layer
-from runout.rheology import Bingham, Coulomb
+from runout.rheology import Coulomb
+from tests.depthavg.scenes import BINGHAM_COLUMN, BINGHAM_MUD, slump
 
 WET = 1e-4  # m: the default wet threshold
 
 
 def _slump(rheology, length, height, dx, extent, t_end, snapshot_at=math.inf):
-    n = round(extent / dx)
-    grid = RasterModelGrid((3, n + 2), xy_spacing=dx, xy_of_lower_left=(-dx, 0.0))
-    grid.add_zeros("topographic__elevation", at="node")
-    h = grid.add_zeros("flow__thickness", at="node")
-    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
-    h[(grid.status_at_node == 0) & (grid.x_of_node < length)] = height
+    """Run :func:`~tests.depthavg.scenes.slump` to rest (at most ``t_end``) with the
+    defaults. Returns the flow, a reader of the middle row's fields, the end time, t95,
+    the final front, the fronts ``(t, x)`` every 0.05 s, and the row's thickness at the
+    first record from ``snapshot_at`` on (the final state if it rests before)."""
+    grid = slump(length, height, dx, extent)
     flow = DepthAveragedFlow(grid, rheology)  # the defaults
     x = grid.x_of_node.reshape(3, -1)[1, 1:-1]
     fronts = []
@@ -48,10 +48,11 @@ def _slump(rheology, length, height, dx, extent, t_end, snapshot_at=math.inf):
     end = flow.run_until(t_end, output_interval=0.05, callback=front)
     if not snapshot:  # at rest before ``snapshot_at``: its final state
         snapshot.update(time=end, thickness=row("flow__thickness").copy(), x=x)
-    times, positions = np.array(fronts).T
+    fronts = np.array(fronts)
+    times, positions = fronts.T
     t95 = times[np.argmax(positions >= 0.95 * positions[-1])]
-    flow.fronts, flow.snapshot = np.array(fronts), snapshot
-    return flow, row, end, t95, positions[-1]
+    return SimpleNamespace(flow=flow, row=row, end=end, t95=t95, front=positions[-1],
+                           fronts=fronts, snapshot=snapshot)  # fmt: skip
 
 
 def _face_ratio(h, dx, holdable):
@@ -62,9 +63,8 @@ def _face_ratio(h, dx, holdable):
 
 def test_coulomb_slump_comes_to_rest_statically_admissible():
     friction, length, height, dx = 30.0, 1.0, 1.5, 0.02
-    flow, row, end, t95, front = _slump(
-        Coulomb(friction_angle=friction), length, height, dx, 8.0, 60.0
-    )
+    run = _slump(Coulomb(friction_angle=friction), length, height, dx, 8.0, 60.0)
+    flow, row, end, t95, front = run.flow, run.row, run.end, run.t95, run.front
     tan = math.tan(math.radians(friction))
     ratio = _face_ratio(row("flow__thickness"), dx, lambda hf: tan + 0.0 * hf)
     static_min = math.sqrt(2.0 * length * height / tan)
@@ -80,20 +80,20 @@ def test_coulomb_slump_comes_to_rest_statically_admissible():
     np.testing.assert_array_equal(row("flow__thickness"), h)  # a true equilibrium
 
 
-def _bingham_slump():
-    tau, length, height, dx = 400.0, 4.0, 1.0, 0.05
-    mud = Bingham(yield_stress=tau, viscosity=300.0, density=2000.0)
-    flow, row, end, t95, front = _slump(mud, length, height, dx, 20.0, 200.0, snapshot_at=30.0)
-    return flow, row, end, t95, front, tau, length * height, dx, mud.density
+MUD = BINGHAM_MUD
 
 
 @pytest.fixture(scope="module")
 def bingham_slump():
-    return _bingham_slump()
+    length, height, dx = BINGHAM_COLUMN
+    return _slump(MUD, length, height, dx, 20.0, 200.0, snapshot_at=30.0)
 
 
 def test_bingham_slump_comes_to_rest_statically_admissible(bingham_slump):
-    flow, row, end, t95, front, tau, area, dx, rho = bingham_slump
+    flow, row, end, t95, front = (bingham_slump.flow, bingham_slump.row, bingham_slump.end,
+                                  bingham_slump.t95, bingham_slump.front)  # fmt: skip
+    length, height, dx = BINGHAM_COLUMN
+    tau, rho, area = MUD.yield_stress, MUD.density, length * height
     ratio = _face_ratio(row("flow__thickness"), dx, lambda hf: tau / (rho * GRAVITY * hf))
     static_min = (3.0 * area / (2.0 * math.sqrt(2.0 * tau / (rho * GRAVITY)))) ** (2.0 / 3.0)
     print(f"bingham: rest at {end:.2f} s, front {front:.3f} m (static minimum {static_min:.3f}),"
@@ -122,8 +122,7 @@ def test_bingham_slump_comes_to_rest_statically_admissible(bingham_slump):
     "held cells (66.3 s, but the deposit then holds 1.18 x what the yield stress can)",
 )
 def test_bingham_slump_comes_to_rest_within_twice_its_front_time(bingham_slump):
-    _, _, end, t95, *_ = bingham_slump
-    assert end <= 2.0 * t95
+    assert bingham_slump.end <= 2.0 * bingham_slump.t95
 
 
 @pytest.mark.xfail(
@@ -135,17 +134,16 @@ def test_bingham_slump_comes_to_rest_within_twice_its_front_time(bingham_slump):
     "that the yield stress nearly holds, faster than a slow Bingham layer can",
 )
 def test_bingham_slump_creeps_no_faster_than_its_inertia_less_limit(bingham_slump):
-    flow, *_, dx, _ = bingham_slump
-    snap = flow.snapshot
+    dx = BINGHAM_COLUMN[2]
+    snap = bingham_slump.snapshot
     t0, x = snap["time"], snap["x"]
     times = t0 + np.array([0.0, 20.0, 40.0])
-    mud = Bingham(yield_stress=400.0, viscosity=300.0, density=2000.0)
-    reference = lubrication_layer(mud, snap["thickness"], dx, times)
+    reference = lubrication_layer(MUD, snap["thickness"], dx, times)
 
     def front_of(h):
         return x[h > WET].max() + 0.5 * dx
 
-    fronts = flow.fronts
+    fronts = bingham_slump.fronts
     ours = [fronts[np.argmin(np.abs(fronts[:, 0] - t)), 1] for t in times[1:]]
     limit = [front_of(h) for h in reference[1:]]
     for t, a, b in zip(times[1:], ours, limit, strict=True):
