@@ -199,14 +199,18 @@ def copy_active(src, dst, lo, hi, j0, j1, pad, parallel=True):
 
 @njit(cache=True)
 def measure(state, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, thr, rows,
-            parallel=True):  # fmt: skip
+            watch, parallel=True):  # fmt: skip
     """Per row: CFL rate, kinetic energy, max speed (and column), moving cells, first NaN,
-    and for the rest test the top speed of thick cells and the cells newly reached
-    (:func:`~runout.depthavg._measures.measure_row`)."""
+    and for the rest test the top speed of thick cells and, with ``watch``, the cells
+    newly reached (:func:`~runout.depthavg._measures.measure_row`).
+
+    (``watch`` is an argument, not the literal ``False``, and the rows are passed as
+    int64: :func:`measure_row` is then compiled once, for this and the time loop.)
+    """
     V, PX, PY = state
     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, _ = rows
     args = (V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, thr,
-            lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r)  # fmt: skip
+            lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, watch)  # fmt: skip
     if parallel:
         _measure(*args)
     else:
@@ -215,15 +219,15 @@ def measure(state, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, 
 
 def _measure_kernel(
     V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, thr,
-    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r,
+    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, watch,
 ):  # fmt: skip
     NY, NX = V.shape
     rdx, rdy = 1.0 / dx, 1.0 / dy
     for j in prange(NY):
         scratch = np.empty((4, NX if lo[j] < hi[j] else 0))
-        measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, lo[j], hi[j], scratch,
-                    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r,
-                    new_r, False, thr)  # fmt: skip
+        measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, np.int64(j), lo[j], hi[j],
+                    scratch, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r,
+                    new_r, watch, thr)  # fmt: skip
 
 
 _measure, _measure_serial = parallel_and_serial(_measure_kernel)
@@ -421,6 +425,11 @@ def advance(
     zmin = settings[S_ZMIN]
     order = int(settings[S_ORDER])
     halo = int(settings[S_HALO])
+    # The stages' flags as run-time booleans, not the literals True and False: Numba
+    # compiles a callee once per literal it is passed, and _stage with all it calls is
+    # most of the solver's compile time. (``order`` is 1 or 2, so ``never`` is False.)
+    heun = order == 2
+    never = order < 0
     stop_fraction = settings[S_STOP_FRACTION]
     threads = max(1, int(settings[S_THREADS]))
     curvature = settings[S_CURVATURE] != 0.0
@@ -456,14 +465,14 @@ def advance(
         weight = (1.0 if order == 1 else 0.5) if track else 0.0
         out = _stage(
             state, stage1, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
-            order, g, thr, theta, kind, params, False, order == 1, par, parts,
+            order, g, thr, theta, kind, params, never, not heun, par, parts,
             peaks, t, rho, arrival, curvature, kacc, watch, weight, fluxes,
         )  # fmt: skip
         new = stage1
         if order == 2:
             out2 = _stage(
                 stage1, stage2, state, geom, faces, work, active, rows, ghosts, dt, dx, dy,
-                order, g, thr, theta, kind, params, True, True, par, parts,
+                order, g, thr, theta, kind, params, heun, heun, par, parts,
                 peaks, t, rho, arrival, curvature, kacc, watch, weight, fluxes,
             )  # fmt: skip
             out = 0.5 * (out + out2)
@@ -525,7 +534,7 @@ def advance(
         t += dt
         steps += 1
         update_active(
-            state[0], cth, st, thr, lo, hi, halo, ra, rb, bounds, inflow, ghosts, par, False
+            state[0], cth, st, thr, lo, hi, halo, ra, rb, bounds, inflow, ghosts, par, never
         )
         acc[ACC_LAMBDA] = max(_row_max(lam_r, r0, r1), inflow_rate(state, c2, inflow, g, dx, dy))
         acc[ACC_KINETIC] = ke

@@ -144,8 +144,10 @@ class FieldsMixin:
             ra,
             rb,
             bounds,
-            self._inflow_arrays()[:2],
+            self._inflow_arrays(),
             lay.ghosts,
+            True,  # (the arguments typed as the time loop's: one compiled version)
+            True,
         )
         bounds[B.WIN_J0 : B.WIN_I1 + 1] = (
             0,
@@ -171,6 +173,7 @@ class FieldsMixin:
             self.arrival_threshold,
             self.wet_threshold,
             rows,
+            False,  # (no arrivals counted: the time loop counts them)
         )
         self._acc[drv.ACC_LAMBDA] = rows[0].max()
         hmax, smax, pmax, tarr = self._peaks

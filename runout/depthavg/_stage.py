@@ -239,6 +239,7 @@ def sweep_rows(
     """
     if j0 >= j1:
         return
+    store = j0 < j1  # (True, as a run-time boolean like ``first``: see ``advance``)
     rdx, rdy = 1.0 / dx, 1.0 / dy
     second = order == 2
     bm, bl, br, bt = buffer[0], buffer[1], buffer[2], buffer[3]
@@ -266,7 +267,7 @@ def sweep_rows(
                         y_here)  # fmt: skip
             _row_slopes(V, z, c2, cth, st, UY, UX, BY, j + 1, a, b, 1, 0, thr, theta, y_next)
         _row_faces(V, z, c2, cth, st, UY, UX, BY, zfy, YM, j, a, b, 1, 0, g, thr,
-                   y_here, y_next, am, al, ar, at, True, ADY, dy, static)  # fmt: skip
+                   y_here, y_next, am, al, ar, at, store, ADY, dy, static)  # fmt: skip
         pa, pb = a, b
         la, lb = lo[j], hi[j]
         if la < lb:
@@ -275,7 +276,7 @@ def sweep_rows(
                 _row_slopes(V, z, c2, cth, st, UX, UY, BX, j, la - 1, lb + 1, 0, 1, thr,
                             theta, sx)  # fmt: skip
             _row_faces(V, z, c2, cth, st, UX, UY, BX, zfx, XM, j, la - 1, lb, 0, 1, g, thr,
-                       sx, sx, xm, xl, xr, xt, True, ADX, dx, static)  # fmt: skip
+                       sx, sx, xm, xl, xr, xt, store, ADX, dx, static)  # fmt: skip
             for i in range(la, lb):
                 if st[j, i] != CORE:
                     continue
