@@ -199,38 +199,25 @@ def copy_active(src, dst, lo, hi, j0, j1, pad, parallel=True):
 
 @njit(cache=True)
 def measure(state, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, thr, rows,
-            watch, parallel=True):  # fmt: skip
+            watch):  # fmt: skip
     """Per row: CFL rate, kinetic energy, max speed (and column), moving cells, first NaN,
     and for the rest test the top speed of thick cells and, with ``watch``, the cells
     newly reached (:func:`~runout.depthavg._measures.measure_row`).
 
-    (``watch`` is an argument, not the literal ``False``, and the rows are passed as
-    int64: :func:`measure_row` is then compiled once, for this and the time loop.)
+    A one-off scan of the whole map (when the fields are read in), so serial: a parallel
+    twin cost seconds of compiling for milliseconds of scanning. (``watch`` is an
+    argument, not the literal ``False``, and the rows are int64: :func:`measure_row` is
+    then compiled once, for this and for the time loop.)
     """
     V, PX, PY = state
     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, _ = rows
-    args = (V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, thr,
-            lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, watch)  # fmt: skip
-    if parallel:
-        _measure(*args)
-    else:
-        _measure_serial(*args)
-
-
-def _measure_kernel(
-    V, PX, PY, c2, cth, gx, gy, st, lo, hi, g, dx, dy, kacc, tarr, arrival, thr,
-    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, watch,
-):  # fmt: skip
     NY, NX = V.shape
     rdx, rdy = 1.0 / dx, 1.0 / dy
-    for j in prange(NY):
-        scratch = np.empty((4, NX if lo[j] < hi[j] else 0))
-        measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, np.int64(j), lo[j], hi[j],
-                    scratch, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r,
+    scratch = np.empty((4, NX))
+    for j in range(NY):
+        measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, lo[j], hi[j], scratch,
+                    lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, cth, tarr, arrival, tk_r,
                     new_r, watch, thr)  # fmt: skip
-
-
-_measure, _measure_serial = parallel_and_serial(_measure_kernel)
 
 
 def _record_peaks_kernel(
