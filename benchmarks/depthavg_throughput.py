@@ -14,7 +14,8 @@ Three measurements, each best of ``--repeat`` with compilation excluded:
    construction of the component, which reads the whole map once, is reported apart.
 3. **First-call compile time.** A fresh interpreter with an empty Numba cache
    (``NUMBA_CACHE_DIR`` pointed at a new directory) runs a tiny scene at each order;
-   a second fresh interpreter runs it again from the cache.
+   a second fresh interpreter runs it again from the cache. The cold one also counts the
+   compiled versions of the stage and its passes (:data:`VERSIONS_OF`): one each.
 
 Run from the repository root: ``python benchmarks/depthavg_throughput.py``. Results go
 to ``benchmarks/results/depthavg_throughput.json``.
@@ -133,8 +134,18 @@ for order in (1, 2):
     grid.add_zeros("flow__thickness", at="node")[grid.core_nodes[:40]] = 1.0
     DepthAveragedFlow(grid, Voellmy(friction_coefficient=0.2, turbulence_coefficient=500.0),
                       order=order).run_until(2.0)
-print(imported - start, time.perf_counter() - imported)
+done = time.perf_counter()
+from runout.depthavg import _active, _driver, _mass, _measures, _stage
+for f in (_driver._stage, _stage.sweep_rows, _mass._mass_row, _measures.measure_row,
+          _active.update_active):
+    print("versions", f.__name__, len(f.signatures))
+print(imported - start, done - imported)
 """
+
+VERSIONS_OF = ("_stage", "sweep_rows", "_mass_row", "measure_row", "update_active")
+"""Functions whose compiled versions the cold run counts: one each, whatever the order
+(Numba compiles a function once per literal argument; the time loop once passed the
+literals True and False as the stage flags and compiled the whole stage twice)."""
 
 
 def compile_time() -> dict:
@@ -148,6 +159,14 @@ def compile_time() -> dict:
                                  capture_output=True, text=True, check=True)  # fmt: skip
             imp, first = (float(v) for v in res.stdout.split()[-2:])
             out[key] = {"import_s": imp, "first_runs_s": first}
+            if key == "cold":
+                out["compiled_versions"] = {
+                    name: int(n)
+                    for tag, name, n in (
+                        line.split() for line in res.stdout.splitlines()
+                        if line.startswith("versions")
+                    )
+                }  # fmt: skip
     return {"case": "compile", **out}
 
 
@@ -165,8 +184,12 @@ def main() -> None:
         rows.append(compile_time())
         c = rows[-1]
         print(f"compile: cold {c['cold']['first_runs_s']:.1f} s, "
-              f"cached {c['cached']['first_runs_s']:.2f} s (import {c['cold']['import_s']:.1f} s)",
+              f"cached {c['cached']['first_runs_s']:.2f} s (import {c['cold']['import_s']:.1f} s); "
+              f"compiled versions {c['compiled_versions']}",
               flush=True)  # fmt: skip
+        twice = {k: v for k, v in c["compiled_versions"].items() if v != 1}
+        if twice:
+            print(f"WARNING: compiled more than once (literal arguments?): {twice}", flush=True)
     for order in (1, 2):
         for threads in (1, 2):
             r = fully_wet(args.n, args.steps, order, threads, args.repeat)
