@@ -120,9 +120,22 @@ def active_set(n: int, repeat: int, order: int = 1) -> dict:
     }
 
 
-COMPILE_SNIPPET = """
+VERSIONS_OF = (
+    ("_driver", "_stage"),
+    ("_stage", "sweep_rows"),
+    ("_mass", "_mass_row"),
+    ("_measures", "measure_row"),
+    ("_active", "update_active"),
+)
+"""Functions (module of :mod:`runout.depthavg`, name) whose compiled versions the cold run
+counts: one each, whatever the order (Numba compiles a function once per literal
+argument; the time loop once passed the literals True and False as the stage flags and
+compiled the whole stage twice)."""
+
+COMPILE_SNIPPET = f"""
 import time
 start = time.perf_counter()
+import importlib
 import numpy as np
 from landlab import RasterModelGrid
 from runout.depthavg import DepthAveragedFlow
@@ -135,17 +148,11 @@ for order in (1, 2):
     DepthAveragedFlow(grid, Voellmy(friction_coefficient=0.2, turbulence_coefficient=500.0),
                       order=order).run_until(2.0)
 done = time.perf_counter()
-from runout.depthavg import _active, _driver, _mass, _measures, _stage
-for f in (_driver._stage, _stage.sweep_rows, _mass._mass_row, _measures.measure_row,
-          _active.update_active):
-    print("versions", f.__name__, len(f.signatures))
+for module, name in {VERSIONS_OF!r}:
+    f = getattr(importlib.import_module("runout.depthavg." + module), name)
+    print("versions", name, len(f.signatures))
 print(imported - start, done - imported)
 """
-
-VERSIONS_OF = ("_stage", "sweep_rows", "_mass_row", "measure_row", "update_active")
-"""Functions whose compiled versions the cold run counts: one each, whatever the order
-(Numba compiles a function once per literal argument; the time loop once passed the
-literals True and False as the stage flags and compiled the whole stage twice)."""
 
 
 def compile_time() -> dict:
@@ -162,7 +169,7 @@ def compile_time() -> dict:
             if key == "cold":
                 out["compiled_versions"] = {
                     name: int(n)
-                    for tag, name, n in (
+                    for _, name, n in (
                         line.split() for line in res.stdout.splitlines()
                         if line.startswith("versions")
                     )
