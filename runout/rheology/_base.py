@@ -234,7 +234,8 @@ class ShearFlowRheology(Rheology):
         return self._unit_weight() * np.sin(th) - self._pressure_gradient(np.cos(th))
 
     def _sheared_thickness(self, depth: FloatArray, G: FloatArray) -> FloatArray:
-        with np.errstate(divide="ignore", invalid="ignore"):
+        # (a drive G barely above 0 overflows tau0 / G to inf: H is then 0, as it must be)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             H = np.where(G > 0.0, depth - self._tau0 / np.where(G > 0.0, G, 1.0), 0.0)
         return np.clip(H, 0.0, depth)
 
