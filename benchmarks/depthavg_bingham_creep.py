@@ -8,7 +8,11 @@ same closure without inertia) is run
 * from the released column, at dx 5 cm and (from its 5 s state) 2.5 cm, to 300 s: how
   fast the model's own slow dynamics come to rest;
 * from the solver's state at 20, 30 and 40 s, for 40 s: whether the solver's slow phase
-  moves faster than that limit.
+  moves faster than that limit;
+
+and the solver's slump is also run at dx 10 and 2.5 cm: whether its time to rest, against
+the time its front takes to reach 95 % of its final extent (t95), converges as the cells
+shrink (the issue's criterion: at rest within 2 t95).
 
 Fronts are the last cell thicker than the wet threshold (1e-4 m). Run:
 ``python benchmarks/depthavg_bingham_creep.py``; the table is printed and written to
@@ -44,21 +48,31 @@ def front(h: np.ndarray, dx: float) -> float:
     return float(x[h > WET].max() + 0.5 * dx)
 
 
-def solver_slump(snapshots=(20.0, 30.0, 40.0)) -> dict:
-    """The solver's slump: fronts every 0.05 s, the rest time, profiles at ``snapshots``."""
-    grid = slump(LENGTH, HEIGHT, DX, EXTENT)
+def solver_slump(dx: float = DX, snapshots=(20.0, 30.0, 40.0), t_end: float = 200.0) -> dict:
+    """The solver's slump at cell size ``dx``: fronts every 0.05 s, the rest time (at most
+    ``t_end``), profiles at ``snapshots``."""
+    grid = slump(LENGTH, HEIGHT, dx, EXTENT)
     flow = DepthAveragedFlow(grid, MUD)
     fronts, profiles = [], {}
 
     def record(f):
         row = grid.at_node["flow__thickness"].reshape(3, -1)[1, 1:-1]
-        fronts.append((f.time, front(row, DX)))
+        fronts.append((f.time, front(row, dx)))
         for t in snapshots:
             if f.time >= t and t not in profiles:
                 profiles[t] = row.copy()
 
-    end = flow.run_until(200.0, output_interval=0.05, callback=record)
+    end = flow.run_until(t_end, output_interval=0.05, callback=record)
     return {"rest": end, "fronts": np.array(fronts), "profiles": profiles}
+
+
+def rest_and_t95(run: dict, dx: float) -> dict:
+    """The rest time, final front and t95 of a :func:`solver_slump` run."""
+    fr = run["fronts"]
+    final = float(fr[-1, 1])
+    t95 = float(fr[np.argmax(fr[:, 1] >= 0.95 * final), 0])
+    return {"dx": dx, "rest": float(run["rest"]), "front": final, "t95": t95,
+            "ratio": float(run["rest"]) / t95}  # fmt: skip
 
 
 def lubrication_from_column() -> list[dict]:
@@ -84,8 +98,12 @@ def lubrication_from_column() -> list[dict]:
 def main() -> int:
     slump = solver_slump()
     fr = slump["fronts"]
-    final = fr[-1, 1]
-    t95 = float(fr[np.argmax(fr[:, 1] >= 0.95 * final), 0])
+    ours = rest_and_t95(slump, DX)
+    final, t95 = ours["front"], ours["t95"]
+    ladder = sorted(
+        [ours] + [rest_and_t95(solver_slump(dx, (), 300.0), dx) for dx in (2.0 * DX, 0.5 * DX)],
+        key=lambda r: -r["dx"],
+    )
     rows = []
     for t0, h0 in sorted(slump["profiles"].items()):
         times = t0 + np.array([0.0, 20.0, 40.0])
@@ -111,6 +129,12 @@ def main() -> int:
         f"{c['front_300']:.3f} m at 300 s"
         for c in column
     ]
+    lines += ["", "| dx (m) | at rest (s) | t95 (s) | rest / t95 | final front (m) |",
+              "|---|---|---|---|---|"]  # fmt: skip
+    lines += [
+        f"| {r['dx']:g} | {r['rest']:.2f} | {r['t95']:.2f} | {r['ratio']:.2f} | {r['front']:.3f} |"
+        for r in ladder
+    ]
     text = "\n".join(lines)
     print(text)
     RESULTS.mkdir(exist_ok=True)
@@ -122,6 +146,7 @@ def main() -> int:
                 "solver": {"rest": slump["rest"], "front": final, "t95": t95},
                 "from_solver_state": rows,
                 "from_column": column,
+                "resolution": ladder,
                 "table": text,
             },
             indent=1,

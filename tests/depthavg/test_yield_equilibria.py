@@ -117,7 +117,10 @@ def test_bingham_slump_comes_to_rest_statically_admissible(bingham_slump):
     "advances at 300 s (9.45 -> 9.50 m from 200 to 300 s; 9.40 -> 9.475 m), cells at "
     "0.4-1.3 mm/s: near the yield profile the flux goes as "
     "the square of the sheared depth Y, which vanishes there, so the approach to rest "
-    "slows as it nears it. Tried before: no "
+    "slows as it nears it. Nor does the solver's own rest time settle as its cells shrink: "
+    "at rest at 43.7 / 71.7 / "
+    "121.5 s, 2.12 / 2.60 / 3.27 x its t95, at dx 10 / 5 / 2.5 cm (the same benchmark). "
+    "Tried before: no "
     "diffusion on faces the yield stress holds (77.9 s); locking every face between two "
     "held cells (66.3 s, but the deposit then holds 1.18 x what the yield stress can)",
 )
