@@ -233,7 +233,10 @@ def test_retention_within_30_percent_of_the_geometric_storage(dam_run):
     strict=True,
     reason="seed 0: 165.1 m³ retained against 206.6 m³ of storage at 19.20° (−20.1 %); "
     "seeds 0–4 span −14.1 … −25.5 % (the dam spills before it is full; see the test "
-    "above)",
+    "above). Twice the surge (400 m³: 200 m³/s from 1 to 2 s, end 32 s) overshoots "
+    "instead: seed 0 retains 278.6 m³ against 181.3 m³ at 17.87° (+53.7 %), 113 m³ past "
+    "the dam, because a carpet of grains 0.8–0.9 m deep (1.5 grains) comes to rest on "
+    "the 28° bed above the wedge (x = 41–49 m), over the storage plane",
 )
 def test_retention_within_15_percent_of_the_geometric_storage(dam_run):
     model, _ = dam_run
