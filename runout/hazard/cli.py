@@ -140,8 +140,14 @@ def _cmd_hazard(args: argparse.Namespace) -> int:
     nc = out / f"{stem}.nc"
     result.to_netcdf(nc)
     written = [nc]
+    # each raster's name carries what it depends on, so that runs with another threshold
+    # or probability into the same folder add their maps instead of overwriting these
+    files = {name: name for name in maps}
+    files[p.name] = stem
+    if "intensity_class" in maps:
+        files["intensity_class"] = f"intensity_class_{args.probability:g}"
     for name in maps:
-        written.append(write_raster(out / f"{name}.asc", field_raster(result, name)))
+        written.append(write_raster(out / f"{files[name]}.asc", field_raster(result, name)))
     units = ds[args.field].attrs.get("units", "")
     legend = f"{n} scenarios" + (f", {failed} failed (left out)" if failed else ", none failed")
     png = out / f"{stem}.png"

@@ -45,8 +45,21 @@ def test_ensemble_then_hazard(tmp_path, warm, capsys):
         assert set(np.unique(values * 4).round(9)) <= {0.0, 1.0, 2.0, 3.0, 4.0}
         assert values.max() == 1.0
         assert "P50__flow__thickness_max" in maps and "intensity_class" in maps
-        asc = read_raster(hazard / "exceedance__flow__thickness_max.asc")
+        asc = read_raster(hazard / "exceedance_flow__thickness_max_0.5.asc")
         np.testing.assert_allclose(asc.values, p.values, equal_nan=True)
+        first = p.values.copy()
+    assert (hazard / "intensity_class_0.5.asc").is_file()
+    assert (hazard / "P50__flow__thickness_max.asc").is_file()
+    # another threshold into the same folder adds its maps and keeps the first ones
+    assert main(["hazard", str(folder), "--field", "flow__thickness_max", "--threshold", "2",
+                 "-o", str(hazard)]) == 0  # fmt: skip
+    kept = read_raster(hazard / "exceedance_flow__thickness_max_0.5.asc")
+    np.testing.assert_allclose(kept.values, first, equal_nan=True)
+    with xr.open_dataset(hazard / "exceedance_flow__thickness_max_2.nc") as maps:
+        higher = maps["exceedance__flow__thickness_max"].values
+    asc = read_raster(hazard / "exceedance_flow__thickness_max_2.asc")
+    np.testing.assert_allclose(asc.values, higher, equal_nan=True)
+    assert np.nansum(higher) < np.nansum(first)  # fewer scenarios exceed 2 m than 0.5 m
 
 
 def test_hazard_on_a_missing_folder(tmp_path, capsys):
