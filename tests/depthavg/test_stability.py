@@ -20,8 +20,9 @@ def _wave_tank():
     grid.add_zeros("topographic__elevation", at="node")
     r2 = (grid.x_of_node - 5.0) ** 2 + (grid.y_of_node - 5.0) ** 2
     h = grid.add_zeros("flow__thickness", at="node")
-    h[:] = 1.0 + 0.05 * np.exp(-r2)
     grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+    core = grid.status_at_node == grid.BC_NODE_IS_CORE
+    h[core] = 1.0 + 0.05 * np.exp(-r2[core])  # no material on the closed walls
     return grid
 
 
