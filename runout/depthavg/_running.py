@@ -186,7 +186,7 @@ class RunMixin:
                     self._kind,
                     self._params,
                     self._time,
-                    target,
+                    float(target),  # an int target would compile a second `advance`
                     STEP_BUDGET if budget is None else int(budget),
                     self._acc,
                     self._where,
