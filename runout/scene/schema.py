@@ -220,7 +220,12 @@ def _parse(data, text, base, label, source, overrides) -> Scene:
             )
     for required in ("terrain", "release", "rheology"):
         if required not in data:
-            raise SceneError(f"[{required}] is missing", key=required, source=label)
+            raise SceneError(
+                f"[{required}] is missing: {_missing_section_hint(required)} "
+                "(`runout examples` lists complete scenes)",
+                key=required,
+                source=label,
+            )
 
     def table(name):
         return Table(data.get(name, {}), name, label, base)
@@ -251,6 +256,24 @@ def _parse(data, text, base, label, source, overrides) -> Scene:
         text=text,
         overrides=tuple(overrides),
     )
+
+
+def _missing_section_hint(section: str) -> str:
+    """What a scene must say in a required ``section`` that it left out."""
+    if section == "terrain":
+        return (
+            "give path = a DEM file (ESRI ASCII or GeoTIFF), synthetic = one of "
+            + ", ".join(sorted(GENERATORS))
+            + ", or profile = a slope section"
+        )
+    if section == "release":
+        return (
+            "give where and how much: polygons (or mask) with thickness (or volume), "
+            "or [[release.inflow]] hydrographs"
+        )
+    from runout.rheology import MODELS
+
+    return "give model = one of " + ", ".join(sorted(MODELS)) + " and its parameters"
 
 
 def _terrain(t: Table) -> TerrainConfig:

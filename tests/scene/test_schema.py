@@ -96,6 +96,24 @@ def test_base_scene_defaults(tmp_path):
         scene.name = "other"  # type: ignore[misc]
 
 
+@pytest.mark.parametrize(
+    ("section", "fragments"),
+    [
+        ("terrain", ("path = a DEM file", "inclined_plane", "profile")),
+        ("release", ("polygons", "thickness", "[[release.inflow]]")),
+        ("rheology", ("model = one of", "Coulomb", "Voellmy")),
+    ],
+)
+def test_a_missing_section_says_what_to_write(tmp_path, section, fragments):
+    blocks = ["[" + block for block in BASE.strip().lstrip("[").split("\n[")]
+    text = "\n".join(b for b in blocks if not b.startswith(f"[{section}]")) + "\n"
+    assert f"[{section}]" not in text and text.count("[") >= 2
+    with pytest.raises(SceneError, match=rf"\[{section}\] is missing") as err:
+        load_scene(write(tmp_path, text))
+    for fragment in (*fragments, "runout examples"):
+        assert fragment in str(err.value), str(err.value)
+
+
 BAD = [
     # (replacements, key named in the message, fragment of the message)
     ({"terrain.synthetic": 'synthetic = "inclined_plain"'}, "terrain.synthetic", "inclined_plane"),
