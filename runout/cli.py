@@ -41,6 +41,7 @@ EXIT_BAD_INPUT = 2
 EXIT_UNSTABLE = 3
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143  # 128 + SIGTERM, as a shell reports a process ended by it
+DEFAULT_PLOT_FIELD = "flow__thickness_max"
 
 
 def demo_models():
@@ -189,6 +190,10 @@ def _open(path: str):
 def _cmd_plot(args: argparse.Namespace) -> int:
     from runout.scene.maps import plot_map, plot_section
 
+    if args.field_name and args.field and args.field_name != args.field:
+        _error(f"two fields given ({args.field_name} and --field {args.field}): give one")
+        return EXIT_BAD_INPUT
+    field = args.field_name or args.field or DEFAULT_PLOT_FIELD
     ds = _open(args.result)
     if ds is None:
         return EXIT_BAD_INPUT
@@ -200,8 +205,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
                 out = Path(args.output or result.with_name(f"{result.stem}_section.png"))
                 plot_section(ds, start, end, time=args.time, path=out)
             else:
-                out = Path(args.output or result.with_name(f"{result.stem}_{args.field}.png"))
-                plot_map(ds, args.field, time=args.time, path=out)
+                out = Path(args.output or result.with_name(f"{result.stem}_{field}.png"))
+                plot_map(ds, field, time=args.time, path=out)
         except (KeyError, ValueError) as exc:
             _error(exc.args[0] if exc.args else str(exc))
             return EXIT_BAD_INPUT
@@ -414,8 +419,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plot.add_argument("result", metavar="RESULT.nc")
     plot.add_argument(
-        "--field", default="flow__thickness_max", help="field to map (default: %(default)s)"
+        "field_name",
+        nargs="?",
+        metavar="FIELD",
+        help=f"field to map, as with --field (default: {DEFAULT_PLOT_FIELD})",
     )
+    plot.add_argument("--field", help=f"field to map (default: {DEFAULT_PLOT_FIELD})")
     plot.add_argument(
         "--time",
         type=float,

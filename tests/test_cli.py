@@ -250,6 +250,15 @@ def test_plot_options(runs, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "end point (99999, 0) lies outside the grid, which spans x " in err
     assert main(["plot", str(tmp_path / "missing.nc")]) == 2
+    # the field may also come second, as in `runout plot RESULT.nc FIELD`
+    capsys.readouterr()
+    assert main(["plot", str(path), "flow__speed_max", "-o", str(tmp_path / "u.png")]) == 0
+    assert (tmp_path / "u.png").is_file()
+    assert capsys.readouterr().out.strip().endswith("u.png")
+    assert main(["plot", str(path), "flow__speed_max", "--field", "flow__thickness_max"]) == 2
+    assert "two fields given" in capsys.readouterr().err
+    assert main(["plot", str(path), "nonsense"]) == 2
+    assert "no field 'nonsense'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("fmt", ["asc", "tif"])
