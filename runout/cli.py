@@ -161,7 +161,17 @@ def _overrides(args) -> list[str]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    code, _ = _run_scene(args.scene, args.output, _overrides(args), args.progress)
+    code, prepared = _run_scene(args.scene, args.output, _overrides(args), args.progress)
+    if code == 0:
+        if prepared.written:
+            print("\nmaps and rasters:")
+            for path in prepared.written:
+                print(f"  {path}")
+        else:
+            print(
+                f"maps: runout plot {prepared.output} [FIELD] "
+                "(or [output] maps and rasters in the scene)"
+            )
     return code
 
 

@@ -163,6 +163,20 @@ def test_run_prints_the_summary(tmp_path, capsys):
         "result:",
     ):
         assert label in out, label
+    # no maps asked for: the summary says how to make one
+    assert f"maps: runout plot {tmp_path / 'p.nc'} [FIELD]" in out
+    # maps and rasters asked for: the run lists the files it wrote
+    code = main(
+        ["run", "inclined_plane", "-o", str(tmp_path / "q.nc"), "--no-progress",
+         *coarse("inclined_plane"), "--set", 'output.maps=["flow__speed_max"]',
+         "--set", 'output.rasters=["deposit__thickness"]']
+    )  # fmt: skip
+    assert code == 0
+    out = capsys.readouterr().out
+    listed = out.split("maps and rasters:")[1].split()
+    assert sorted(Path(p).name for p in listed) == ["q_deposit__thickness.asc",
+                                                    "q_flow__speed_max.png"]  # fmt: skip
+    assert all(Path(p).is_file() for p in listed)
 
 
 def test_run_from_a_scene_file_with_overrides(tmp_path, capsys):

@@ -93,6 +93,8 @@ class PreparedRun:
         The result file.
     notes : list of str
         Warnings about the scene (also issued as :class:`SceneWarning`).
+    written : list of Path
+        The rasters and maps ``[output]`` asked for, once the run has written them.
     """
 
     scene: Scene
@@ -102,6 +104,7 @@ class PreparedRun:
     bed_area: NDArray[np.float64]
     output: Path
     notes: list[str] = field(default_factory=list)
+    written: list[Path] = field(default_factory=list)
 
 
 def default_output(scene: Scene) -> Path:
@@ -518,7 +521,7 @@ def run_prepared(
     finally:
         bar.close()
     sigterm.check()  # a SIGTERM after the last tick: the file is complete, the run stops here
-    _write_extras(prepared)
+    prepared.written = _write_extras(prepared)
     return summary
 
 
