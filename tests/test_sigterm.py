@@ -156,6 +156,41 @@ def test_api_run_closes_its_file_on_sigterm(tmp_path):
     _check_file(out, snapshots_seen=seen)
 
 
+def test_sigterm_between_far_apart_ticks_ends_the_run_at_once(tmp_path):
+    """A run whose next output tick is far off still stops within a batch of steps."""
+    out = tmp_path / "sparse.nc"
+    (tmp_path / "driver.py").write_text(DRIVER)
+    sparse = [*LONG[:1], "run.end_time=1e9", "run.output_interval=5e8", *LONG[3:]]
+    with open(tmp_path / "stderr.txt", "w") as stderr:
+        proc = subprocess.Popen(
+            [sys.executable, str(tmp_path / "driver.py"), str(out), *sparse],
+            cwd=tmp_path,
+            env=_env(),
+            stdout=subprocess.PIPE,
+            stderr=stderr,
+            text=True,
+        )
+        reader = _Reader(proc.stdout)
+        reader.start()
+        _wait_for(lambda: "snapshot 0.000" in reader.text, proc)  # stepping now
+        time.sleep(1.0)
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            pytest.fail("one SIGTERM did not stop a run between its output ticks")
+        waited = time.monotonic() - sent
+        reader.join(timeout=10)
+    assert proc.returncode == 143, (tmp_path / "stderr.txt").read_text()[-2000:]
+    assert waited < 30.0
+    assert "stopped: Terminated: terminated by SIGTERM" in reader.text
+    with xr.open_dataset(out) as ds:
+        assert ds.attrs["status"].startswith("interrupted: ")
+        assert ds.sizes["time"] == 1  # the first snapshot, kept
+
+
 def test_a_callers_sigterm_handler_is_left_alone():
     """Only the default action is replaced, and it is back once the run is over."""
     from runout.scene.errors import Terminated

@@ -328,15 +328,18 @@ class _Sigterm:
     """While a run goes, SIGTERM stops it like Ctrl-C: :class:`Terminated` is raised.
 
     So a run ended by a scheduler or ``kill`` closes its result file as interrupted
-    instead of leaving ``status = "running"``. The handler only notes the signal; the run
-    raises at its next output tick (:meth:`check`), never in the middle of writing a
-    snapshot or drawing the progress bar; a second SIGTERM raises at once. Installed only
-    where the default action (end the process on the spot) would apply: in the main
-    thread, and when the caller has no SIGTERM handler of its own.
+    instead of leaving ``status = "running"``. While the model steps (``stepping``), the
+    handler raises at once, so the run stops within one batch of solver steps as Ctrl-C
+    does, however far apart its output ticks are; while a tick writes a snapshot or draws
+    the progress bar, it only notes the signal, and the run raises when the tick is done
+    (:meth:`check`); a second SIGTERM raises at once. Installed only where the default
+    action (end the process on the spot) would apply: in the main thread, and when the
+    caller has no SIGTERM handler of its own.
     """
 
     def __init__(self) -> None:
         self.pending = False
+        self.stepping = False
         self._installed = False
 
     def __enter__(self) -> _Sigterm:
@@ -354,6 +357,9 @@ class _Sigterm:
         if self.pending:
             raise Terminated("terminated by a second SIGTERM")
         self.pending = True
+        if self.stepping:
+            self.stepping = False
+            raise Terminated("terminated by SIGTERM")
 
     def check(self) -> None:
         """Raise :class:`Terminated` if SIGTERM arrived."""
@@ -474,6 +480,7 @@ def run_prepared(
         vtk_dir = prepared.output.parent / f"{prepared.output.stem}_vtk"
 
     def on_tick(f) -> None:
+        sigterm.stepping = False  # a SIGTERM from here on waits for the tick's end
         sigterm.check()
         t = float(f.time)
         k = round(t / interval)
@@ -485,18 +492,24 @@ def run_prepared(
             if callback is not None:
                 callback(f)
         bar.update(f, _steps(f))
+        sigterm.check()
+        sigterm.stepping = True
 
     status = "complete"
     try:
         with sigterm, writer:
             try:
-                reached = model.run_until(
-                    run.end_time,
-                    output_interval=tick,
-                    callback=on_tick,
-                    progress=False,
-                    stop_at_rest=run.stop_at_rest,
-                )
+                sigterm.stepping = True
+                try:
+                    reached = model.run_until(
+                        run.end_time,
+                        output_interval=tick,
+                        callback=on_tick,
+                        progress=False,
+                        stop_at_rest=run.stop_at_rest,
+                    )
+                finally:
+                    sigterm.stepping = False
             except InstabilityError as exc:
                 status = f"unstable: {exc}"
                 writer.finish(
