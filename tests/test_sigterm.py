@@ -132,12 +132,15 @@ DRIVER = textwrap.dedent(
 )
 
 
-def test_api_run_closes_its_file_on_sigterm(tmp_path):
-    out = tmp_path / "long.nc"
+def _signal_driver(tmp_path, out, overrides, ready, timeout=60.0):
+    """Run DRIVER on ``overrides``, wait for ``ready(stdout so far)``, send one SIGTERM.
+
+    Returns the process, its stdout and the seconds it took to end after the signal.
+    """
     (tmp_path / "driver.py").write_text(DRIVER)
     with open(tmp_path / "stderr.txt", "w") as stderr:
         proc = subprocess.Popen(
-            [sys.executable, str(tmp_path / "driver.py"), str(out), *LONG],
+            [sys.executable, str(tmp_path / "driver.py"), str(out), *overrides],
             cwd=tmp_path,
             env=_env(),
             stdout=subprocess.PIPE,
@@ -146,46 +149,41 @@ def test_api_run_closes_its_file_on_sigterm(tmp_path):
         )
         reader = _Reader(proc.stdout)
         reader.start()
-        _wait_for(lambda: reader.text.count("snapshot ") >= 4, proc)
-        seen = reader.text.count("snapshot ")
+        _wait_for(lambda: ready(reader.text), proc)
+        seen = reader.text
+        sent = time.monotonic()
         proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=60)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            pytest.fail(f"one SIGTERM did not end the run within {timeout:g} s")
+        waited = time.monotonic() - sent
         reader.join(timeout=10)
     assert proc.returncode == 143, (tmp_path / "stderr.txt").read_text()[-2000:]
     assert "stopped: Terminated: terminated by SIGTERM" in reader.text
-    _check_file(out, snapshots_seen=seen)
+    return seen, waited
+
+
+def test_api_run_closes_its_file_on_sigterm(tmp_path):
+    out = tmp_path / "long.nc"
+    seen, _ = _signal_driver(tmp_path, out, LONG, lambda text: text.count("snapshot ") >= 4)
+    _check_file(out, snapshots_seen=seen.count("snapshot "))
 
 
 def test_sigterm_between_far_apart_ticks_ends_the_run_at_once(tmp_path):
     """A run whose next output tick is far off still stops within a batch of steps."""
     out = tmp_path / "sparse.nc"
-    (tmp_path / "driver.py").write_text(DRIVER)
     sparse = [*LONG[:1], "run.end_time=1e9", "run.output_interval=5e8", *LONG[3:]]
-    with open(tmp_path / "stderr.txt", "w") as stderr:
-        proc = subprocess.Popen(
-            [sys.executable, str(tmp_path / "driver.py"), str(out), *sparse],
-            cwd=tmp_path,
-            env=_env(),
-            stdout=subprocess.PIPE,
-            stderr=stderr,
-            text=True,
-        )
-        reader = _Reader(proc.stdout)
-        reader.start()
-        _wait_for(lambda: "snapshot 0.000" in reader.text, proc)  # stepping now
+
+    def stepping(text: str) -> bool:  # the first snapshot is written: the run steps
+        if "snapshot 0.000" not in text:
+            return False
         time.sleep(1.0)
-        sent = time.monotonic()
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            pytest.fail("one SIGTERM did not stop a run between its output ticks")
-        waited = time.monotonic() - sent
-        reader.join(timeout=10)
-    assert proc.returncode == 143, (tmp_path / "stderr.txt").read_text()[-2000:]
+        return True
+
+    _, waited = _signal_driver(tmp_path, out, sparse, stepping, timeout=30.0)
     assert waited < 30.0
-    assert "stopped: Terminated: terminated by SIGTERM" in reader.text
     with xr.open_dataset(out) as ds:
         assert ds.attrs["status"].startswith("interrupted: ")
         assert ds.sizes["time"] == 1  # the first snapshot, kept
