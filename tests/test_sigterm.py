@@ -135,7 +135,8 @@ DRIVER = textwrap.dedent(
 def _signal_driver(tmp_path, out, overrides, ready, timeout=60.0):
     """Run DRIVER on ``overrides``, wait for ``ready(stdout so far)``, send one SIGTERM.
 
-    Returns the process, its stdout and the seconds it took to end after the signal.
+    The run must then end within ``timeout`` s with exit code 143, having said it was
+    stopped by SIGTERM. Returns its stdout as it was when the signal went.
     """
     (tmp_path / "driver.py").write_text(DRIVER)
     with open(tmp_path / "stderr.txt", "w") as stderr:
@@ -151,23 +152,21 @@ def _signal_driver(tmp_path, out, overrides, ready, timeout=60.0):
         reader.start()
         _wait_for(lambda: ready(reader.text), proc)
         seen = reader.text
-        sent = time.monotonic()
         proc.send_signal(signal.SIGTERM)
         try:
             proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             proc.kill()
             pytest.fail(f"one SIGTERM did not end the run within {timeout:g} s")
-        waited = time.monotonic() - sent
         reader.join(timeout=10)
     assert proc.returncode == 143, (tmp_path / "stderr.txt").read_text()[-2000:]
     assert "stopped: Terminated: terminated by SIGTERM" in reader.text
-    return seen, waited
+    return seen
 
 
 def test_api_run_closes_its_file_on_sigterm(tmp_path):
     out = tmp_path / "long.nc"
-    seen, _ = _signal_driver(tmp_path, out, LONG, lambda text: text.count("snapshot ") >= 4)
+    seen = _signal_driver(tmp_path, out, LONG, lambda text: text.count("snapshot ") >= 4)
     _check_file(out, snapshots_seen=seen.count("snapshot "))
 
 
@@ -182,8 +181,7 @@ def test_sigterm_between_far_apart_ticks_ends_the_run_at_once(tmp_path):
         time.sleep(1.0)
         return True
 
-    _, waited = _signal_driver(tmp_path, out, sparse, stepping, timeout=30.0)
-    assert waited < 30.0
+    _signal_driver(tmp_path, out, sparse, stepping, timeout=30.0)
     with xr.open_dataset(out) as ds:
         assert ds.attrs["status"].startswith("interrupted: ")
         assert ds.sizes["time"] == 1  # the first snapshot, kept
