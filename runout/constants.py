@@ -21,6 +21,7 @@ class SolverDefaults:
     rest_speed: float = 1e-3
     stop_energy_fraction: float = 0.0
     curvature: bool = True
+    seal_deposits: bool = True
     limiter_theta: float = 1.5
 
 

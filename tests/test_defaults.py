@@ -27,7 +27,7 @@ def _minimal_scene():
 def test_every_default_is_named():
     assert set(NAMES) == {
         "cfl", "order", "wet_threshold", "arrival_threshold", "entrainment_coefficient",
-        "rest_speed", "stop_energy_fraction", "curvature", "limiter_theta",
+        "rest_speed", "stop_energy_fraction", "curvature", "seal_deposits", "limiter_theta",
     }  # fmt: skip
 
 

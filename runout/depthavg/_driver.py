@@ -49,6 +49,7 @@ from runout.depthavg._mass import (
 )
 from runout.depthavg._measures import measure_row, mechanical_energy, record_peak
 from runout.depthavg._reconstruct import CORE
+from runout.depthavg._sealing import open_rate
 from runout.depthavg._stage import (
     BUFFER_ROWS,
     prepare,
@@ -135,6 +136,7 @@ class Settings(NamedTuple):
     curvature: float  # 1: the centripetal part in the basal normal stress
     track: float  # 1: count what crosses each face
     mech_budget: float  # mechanical energy the material can have (0: no check)
+    seal: float  # 1: deposits sealed at rest leave the CFL rate (runout.depthavg._sealing)
 
 
 S_DX = 0
@@ -159,6 +161,7 @@ S_THREADS = 18
 S_CURVATURE = 19
 S_TRACK = 20
 S_MECH_BUDGET = 21
+S_SEAL = 22
 
 MECH_TOLERANCE = 1.01
 """A run whose mechanical energy exceeds its bound by more than 1 % has blown up."""
@@ -429,6 +432,12 @@ def advance(
     z, c2, cth, gx, gy, zfx, zfy, st, hxx, hxy, hyy, bent = geom
     lam_r, ke_r, sp_r, arg_r, mov_r, bad_r, tk_r, new_r, cr_r = rows
     cell_area = dx * dy
+    # deposits sealed at rest leave the CFL rate (first order, adaptive step, no inflow
+    # or entrainment left: runout.depthavg._sealing); its scratch
+    seal = settings[S_SEAL] != 0.0 and order == 1 and fixed_dt <= 0.0 and entrainment <= 0.0
+    held, ADX, ADY = work[0], faces[2], faces[3]
+    locked = np.empty(state[0].shape, dtype=np.uint8)
+    seal_r = np.zeros(state[0].shape[0])
     steps = 0
     status = -1
     while t < t_stop and steps < max_steps:
@@ -518,12 +527,23 @@ def advance(
                 bed_curvature(gx, gy, st, dx, dy, hxx, hxy, hyy, j0, j1)
                 copy_ghost_geometry((hxx, hxy, hyy), ghosts, j0, j1)
                 bend_flags(gx, gy, bent, j0, j1)
+        # the rate of the next step: every occupied cell's, or, once fewer than half the
+        # active cells move (a cheap gate: no search while a flow runs), that of the
+        # cells not sealed in a deposit (a sealed cell then runs at a Courant number of
+        # at most 1)
+        lam_next = _row_max(lam_r, r0, r1)
+        if seal and t + dt >= inflow_end and 2 * mov_r[r0:r1].sum() < bounds[B.CELLS]:
+            lam_open = open_rate(
+                state, geom, held, ADX, ADY, lo, hi, r0, r1, g, 1.0 / dx, 1.0 / dy, kacc,
+                thr, locked, seal_r, par,
+            )  # fmt: skip
+            lam_next = max(lam_open, cfl * lam_next)
         t += dt
         steps += 1
         update_active(
             state[0], cth, st, thr, lo, hi, halo, ra, rb, bounds, inflow, ghosts, par, never
         )
-        acc[ACC_LAMBDA] = max(_row_max(lam_r, r0, r1), inflow_rate(state, c2, inflow, g, dx, dy))
+        acc[ACC_LAMBDA] = max(lam_next, inflow_rate(state, c2, inflow, g, dx, dy))
         acc[ACC_KINETIC] = ke
         acc[ACC_PEAK_KINETIC] = max(acc[ACC_PEAK_KINETIC], ke)
         top = _row_max(sp_r, r0, r1)

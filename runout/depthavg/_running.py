@@ -164,6 +164,7 @@ class RunMixin:
                 curvature=1.0 if self.curvature else 0.0,
                 track=1.0 if self._tracking else 0.0,
                 mech_budget=self._mech_budget,
+                seal=1.0 if self.seal_deposits else 0.0,
             ),
             dtype=float,
         )

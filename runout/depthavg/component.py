@@ -157,6 +157,12 @@ class DepthAveragedFlow(RunMixin, FieldsMixin, InflowMixin, ExchangeMixin, Compo
     track_fluxes : bool
         Count what crosses every face from the start, for :meth:`flux_through` (else
         the counting starts at its first call).
+    seal_deposits : bool
+        Leave deposits sealed at rest out of the CFL rate (first order, adaptive step,
+        no inflow or entrainment; see :mod:`runout.depthavg._sealing`): once most of
+        the material has stopped, the step is set by what still moves, up to
+        ``1 / cfl`` times longer. On by default; ``False`` gives every occupied cell's
+        rate, as before.
 
     Examples
     --------
@@ -210,6 +216,7 @@ class DepthAveragedFlow(RunMixin, FieldsMixin, InflowMixin, ExchangeMixin, Compo
         threads: int | None = None,
         curvature: bool = D.curvature,
         track_fluxes: bool = False,
+        seal_deposits: bool = D.seal_deposits,
     ) -> None:
         if not isinstance(grid, RasterModelGrid):
             raise TypeError(f"DepthAveragedFlow needs a landlab RasterModelGrid, got {type(grid)}")
@@ -269,6 +276,7 @@ class DepthAveragedFlow(RunMixin, FieldsMixin, InflowMixin, ExchangeMixin, Compo
         self.max_dt = float(max_dt)
         self.threads = threads
         self.curvature = bool(curvature)
+        self.seal_deposits = bool(seal_deposits)
         self._kind, params = rheology.numba_form()
         # padded to a fixed length: the kernels hold it as a tuple of scalars
         if params.size > PARAMETER_SLOTS:

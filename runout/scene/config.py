@@ -126,6 +126,7 @@ class RunConfig:
     rest_speed: float = D.rest_speed
     stop_energy_fraction: float = D.stop_energy_fraction
     curvature: bool = D.curvature
+    seal_deposits: bool = D.seal_deposits
     threads: int | None = None
     boundaries: dict[str, str] = field(default_factory=lambda: dict.fromkeys(SIDES, "open"))
 

@@ -261,6 +261,7 @@ def _attributes(prepared: PreparedRun) -> dict[str, Any]:
         "run_rest_speed": run.rest_speed,
         "run_stop_energy_fraction": run.stop_energy_fraction,
         "run_curvature": int(run.curvature),
+        "run_seal_deposits": int(run.seal_deposits),
         "run_boundaries": json.dumps(run.boundaries),
         "release_volume": prepared.release.volume,
         "release_inflow_volume": prepared.release.inflow_volume,
@@ -429,6 +430,7 @@ def run_prepared(
         rest_speed=run.rest_speed,
         stop_energy_fraction=run.stop_energy_fraction,
         curvature=run.curvature,
+        seal_deposits=run.seal_deposits,
         **({"threads": run.threads} if run.threads else {}),
     )
     model = flow

@@ -568,6 +568,7 @@ def _run(t: Table, terrain: TerrainConfig) -> RunConfig:
     stop = t.boolean("stop_at_rest", RunConfig.stop_at_rest)
     rest_speed = t.number("rest_speed", D.rest_speed, minimum=0.0, unit="m/s")
     curvature = t.boolean("curvature", D.curvature)
+    seal = t.boolean("seal_deposits", D.seal_deposits)
     stop_fraction = t.number(
         "stop_energy_fraction",
         D.stop_energy_fraction,
@@ -593,6 +594,7 @@ def _run(t: Table, terrain: TerrainConfig) -> RunConfig:
         rest_speed=rest_speed,  # type: ignore[arg-type]
         stop_energy_fraction=stop_fraction,  # type: ignore[arg-type]
         curvature=curvature,
+        seal_deposits=seal,
         threads=threads,
         boundaries=boundaries,
     )

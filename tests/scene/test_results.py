@@ -69,6 +69,7 @@ def test_cf_attributes_and_run_metadata(bowl_run):
         assert a["rheology"] == "Coulomb"
         assert json.loads(a["rheology_parameters"])["friction_angle"] == 12.0
         assert a["rheology_friction_angle"] == 12.0
+        assert (a["run_curvature"], a["run_seal_deposits"]) == (1, 1)  # the defaults
         # the release volume the scene asked for is what the solver holds
         assert a["release_volume_on_grid"] == pytest.approx(a["release_volume"], rel=1e-12)
         assert a["release_volume"] == pytest.approx(prepared.release.volume)

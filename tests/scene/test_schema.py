@@ -88,6 +88,7 @@ def test_base_scene_defaults(tmp_path):
     assert run.snapshot_interval == pytest.approx(6.0)  # end_time / 50
     # a run ends at rest by default (issue 12): no energy-fraction cut-off
     assert (run.stop_energy_fraction, run.rest_speed, run.curvature) == (0.0, 1e-3, True)
+    assert run.seal_deposits is True
     assert run.boundaries == dict.fromkeys(("north", "south", "east", "west"), "open")
     assert scene.output.fields == ("flow__thickness", "flow__speed")
     assert scene.output.path is None
@@ -160,6 +161,7 @@ BAD = [
         "<= end_time",
     ),
     ({"run.cfl": "cfl = 1.5"}, "run.cfl", "<= 1"),
+    ({"run.seal_deposits": 'seal_deposits = "yes"'}, "run.seal_deposits", "true or false"),
     ({"run.stop_energy_fraction": "stop_energy_fraction = 1.0"}, "run.stop_energy_fraction", "< 1"),
     ({"run.order": "order = 3"}, "run.order", "one of 1, 2"),
     ({"run.boundaries": 'boundaries = "leaky"'}, "run.boundaries", "'open'"),
