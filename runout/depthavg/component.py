@@ -405,7 +405,11 @@ class DepthAveragedFlow(RunMixin, FieldsMixin, InflowMixin, ExchangeMixin, Compo
 
     @property
     def max_courant(self) -> float:
-        """Largest Courant number of the steps taken (``dt`` times the CFL rate)."""
+        """Largest Courant number of the steps taken (``dt`` times the CFL rate).
+
+        With ``seal_deposits`` the rate leaves out the cells of deposits sealed at rest,
+        which run at a Courant number of at most 1 and do not change.
+        """
         return float(self._acc[drv.ACC_COURANT])
 
     def __repr__(self) -> str:  # pragma: no cover - cosmetic
