@@ -96,7 +96,25 @@ def scenes():
         grid.at_node["flow__thickness"][core & (grid.x_of_node < 15)] = 0.5
         return grid
 
+    def pond_and_slide():
+        # a 20 m pond at rest in a pit beside a slide that stops on a flat bed: the
+        # tail's steps are set by what still moves (deposits sealed at rest)
+        from runout.depthavg import bed_surface_area
+
+        grid = RasterModelGrid((24, 100), xy_spacing=1.0)
+        x, y = grid.x_of_node, grid.y_of_node
+        z = -math.tan(math.radians(35.0)) * np.clip(x - 40.0, 0.0, 30.0)
+        pit = (x > 4) & (x < 32) & (y > 4) & (y < 20)
+        z[pit] = -20.0
+        grid.add_field("topographic__elevation", z, at="node")
+        h = grid.add_zeros("flow__thickness", at="node")
+        grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+        h[pit] = 20.0 * bed_surface_area(grid)[pit] / (grid.dx * grid.dy)
+        h[(x > 42) & (x < 50) & (y > 6) & (y < 18)] = 0.5
+        return grid
+
     return [
+        ("sealed_pond", pond_and_slide, Coulomb(friction_angle=25.0), {}, 20.0),
         ("uniform_looped_y", looped_channel, Voellmy(friction_coefficient=0.05,
                                                      turbulence_coefficient=500), {}, 3.0),
         ("voellmy_closed", slide("closed"), Voellmy(friction_coefficient=0.2,
