@@ -15,7 +15,6 @@ projection of the bed-parallel velocity (``flow__velocity_x/y``).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -31,7 +30,7 @@ from runout.depthavg._geometry import (
     face_beds,
 )
 from runout.depthavg._layout import PAD, build_geometry, build_layout
-from runout.depthavg._measures import cell_measures
+from runout.depthavg._measures import cell_measures, cfl_rate
 from runout.depthavg._reconstruct import CORE
 
 __all__ = ["ExchangeMixin"]
@@ -123,7 +122,7 @@ class ExchangeMixin:
                 v, PX[j, i], PY[j, i], geo.c2[j, i], geo.gx[j, i], geo.gy[j, i], GRAVITY,
                 1.0 / grid.dx, 1.0 / grid.dy, kacc,
             )  # fmt: skip
-            rate = max(rate, 0.5 * (r + math.sqrt(r * r + q)))
+            rate = max(rate, cfl_rate(r, q))
         self._acc[drv.ACC_LAMBDA] = rate
 
     def _cell_energy(self, v, px, py, rows, cols) -> float:

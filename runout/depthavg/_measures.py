@@ -82,7 +82,7 @@ def measure_row(V, PX, PY, st, c2, gx, gy, g, rdx, rdy, kacc, j, la, lb, scratch
             if watch and math.isnan(tarr[j, i]):
                 arrived += 1
     rate, ke, top2, arg, count = row
-    lam = 0.5 * (rate + math.sqrt(rate * rate + slope_term))
+    lam = cfl_rate(rate, slope_term)
     store_row((lam, ke, top2, arg, count), bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r)
     tk_r[j] = math.sqrt(thick_top2)
     new_r[j] = arrived
@@ -109,6 +109,13 @@ def store_row(row, bad, j, lam_r, ke_r, sp_r, arg_r, mov_r, bad_r):
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
+def cfl_rate(rate, slope_term):
+    """The CFL rate ``λ = (r + sqrt(r² + q)) / 2`` from a wave rate ``r`` and a slope
+    term ``q`` (:func:`cell_measures`; of a cell, or the largest of a set of cells)."""
+    return 0.5 * (rate + math.sqrt(rate * rate + slope_term))
+
+
+@njit(cache=True, forceinline=True, error_model="numpy")
 def cell_measures(v, px, py, c2, gx, gy, g, rdx, rdy, kacc):
     """Wave rate, squared speed along the bed, kinetic energy and slope term of a cell.
 
@@ -119,10 +126,10 @@ def cell_measures(v, px, py, c2, gx, gy, g, rdx, rdy, kacc):
     ``(r + A dt / min(dx, dy)) dt <= C``: ``λ = (r + sqrt(r² + q)) / 2`` with the slope
     term ``q = kacc A / g``, ``kacc = 4 g C / min(dx, dy)`` (0: the wave rate alone) and
     ``|∇z|`` bounded by ``|∂z/∂x| + |∂z/∂y|`` (at most √2 times it; no root).
-    :func:`measure_row` forms ``λ`` from the row's largest ``r`` and ``q``. Without it a
-    thin layer released on a 75° slope, whose waves are slow, takes a first step of
-    seconds in which it crosses cells. For a cell with ``v > 0``; branch-free
-    (meaningless for ``v <= 0``, which :func:`add_cell` skips).
+    :func:`measure_row` forms ``λ`` (:func:`cfl_rate`) from the row's largest ``r`` and
+    ``q``. Without the slope term a thin layer released on a 75° slope, whose waves are
+    slow, takes a first step of seconds in which it crosses cells. For a cell with
+    ``v > 0``; branch-free (meaningless for ``v <= 0``, which :func:`add_cell` skips).
     """
     ux = px / v
     uy = py / v

@@ -29,11 +29,9 @@ result does with its time step (tests/depthavg/test_sealing.py: a slide's deposi
 
 from __future__ import annotations
 
-import math
-
 from numba import njit, prange
 
-from runout.depthavg._measures import cell_measures, occupies
+from runout.depthavg._measures import cell_measures, cfl_rate, occupies
 from runout.depthavg._reconstruct import CLOSED, CORE
 from runout.depthavg._twin import parallel_and_serial
 
@@ -110,7 +108,7 @@ def _open_rates(V, PX, PY, st, c2, cth, gx, gy, g, rdx, rdy, kacc, thr, lo, hi, 
                                        gy[j, i], g, rdx, rdy, kacc)  # fmt: skip
             rate = max(rate, r)
             slope = max(slope, q)
-        lam_r[j] = 0.5 * (rate + math.sqrt(rate * rate + slope))
+        lam_r[j] = cfl_rate(rate, slope)
 
 
 lock_rows, lock_rows_serial = parallel_and_serial(_lock_rows)
