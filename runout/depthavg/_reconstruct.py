@@ -19,11 +19,17 @@ Froude number:
 The weight of the hydrostatic form ``β`` follows the shape of the surface across the
 cell: 1 where the surface is level (``|Δη| ≤ |Δz|/4``: a lake, a pond behind a dam),
 0 where it runs parallel to the bed (``|Δη| ≥ 3|Δz|/4``: a layer flowing down a slope),
-linear between, and 1 on a flat bed where both forms agree. It is further scaled
-down from Froude number 0.25 to 0 at 0.75, because the hydrostatic form misplaces
-momentum at the thin margins of a moving layer. The dead band below Fr = 0.25 keeps
-round-off motion in a lake from switching the form and feeding the bed-parallel
-form's (small) imbalance at rest back into the velocity.
+linear between, and 1 on a flat bed where both forms agree. Films thinner than the
+wet threshold count as dry there: they have no surface of their own. The weight is
+further scaled down from Froude number 0.25 to 0 at 0.75, because the hydrostatic form
+misplaces momentum at the thin margins of a moving layer. The dead band below
+Fr = 0.25 keeps round-off motion in a lake from switching the form and feeding the
+bed-parallel form's (small) imbalance at rest back into the velocity. Motion along an
+axis towards a wall or a wet neighbour at rest is not a moving margin but held up, and
+keeps the weight of its surface's shape: scaled by its speed, a cell sliding on a
+flank against a deposit would present itself to the deposit as a layer parallel to
+the flank, which the deposit's deeper face pushes back, so that no mass crosses while
+the cell keeps sliding (a steady state of the scheme with a speed but no transport).
 Second order adds
 slopes limited by a generalised minmod (θ ≤ 2, so depths stay non-negative); a dry
 neighbour above the cell's surface counts as level with it for the surface slope, so
@@ -113,15 +119,22 @@ def _neighbour_surface(Wn, zn, sn, zc, Wc, eta):
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
-def hydrostatic_weight(Vc, zc, c2c, sc, speed2, Vm, zm, c2m, sm, Vp, zp, c2p, sp, g):
+def hydrostatic_weight(
+    Vc, zc, c2c, sc, speed2, ua, Vm, zm, c2m, cthm, sm, rest_m, Vp, zp, c2p, cthp, sp, rest_p,
+    g, thr,
+):  # fmt: skip
     """Weight ``β`` of the hydrostatic form of a cell along one axis.
 
     ``Vc, zc, c2c, sc`` are the cell's volume, bed, ``cos²θ`` and status, ``speed2``
-    the square of its velocity (map axes), and ``m``/``p`` the neighbours behind and
-    ahead along the axis. 1 for a level surface of slow material, 0 for a surface
-    parallel to the bed or a fast flow (see the module docstring). A closed neighbour
-    mirrors the cell; next to a dry neighbour above the cell's surface the ratio is
-    the other side's alone. Branch-free, so that the loop over a row vectorises.
+    the square of its velocity (map axes), ``ua`` its velocity along the axis, and
+    ``m``/``p`` the neighbours behind and ahead along the axis (volume, bed,
+    ``cos²θ``, ``cosθ``, status, whether at rest); a neighbour thinner than ``thr``
+    (bed-normal) counts as dry. 1 for a level surface of slow material, 0 for a
+    surface parallel to the bed or a fast flow (see the module docstring); moving
+    towards a closed neighbour or a wet one at rest, the cell keeps the weight of its
+    surface's shape. A closed neighbour mirrors the cell; next to a dry neighbour
+    above the cell's surface the ratio is the other side's alone. Branch-free, so
+    that the loop over a row vectorises.
     """
     Wc = c2c * Vc
     eta = zc + Wc
@@ -130,10 +143,15 @@ def hydrostatic_weight(Vc, zc, c2c, sc, speed2, Vm, zm, c2m, sm, Vp, zp, c2p, sp
     # below a dry cell stays bed-parallel (with the two-sided ratio it would be counted
     # half level and feel a spurious push down the slope) while a lake's shoreline
     # stays level
-    above_m = Vm <= 0.0 and zm >= eta and sm != CLOSED
-    above_p = Vp <= 0.0 and zp >= eta and sp != CLOSED
-    zm, _, etam = _neighbour_surface(c2m * Vm, zm, sm, zc, Wc, eta)
-    zp, _, etap = _neighbour_surface(c2p * Vp, zp, sp, zc, Wc, eta)
+    # (a film thinner than the wet threshold counts as dry: it has no surface of its
+    # own, and a pond or deposit below the films a flow leaves on the slope above it
+    # must see a shoreline there, not a surface running down the slope)
+    dry_m = Vm * cthm < thr
+    dry_p = Vp * cthp < thr
+    above_m = dry_m and zm >= eta and sm != CLOSED
+    above_p = dry_p and zp >= eta and sp != CLOSED
+    zm, _, etam = _neighbour_surface(0.0 if dry_m else c2m * Vm, zm, sm, zc, Wc, eta)
+    zp, _, etap = _neighbour_surface(0.0 if dry_p else c2p * Vp, zp, sp, zc, Wc, eta)
     bed_rise = abs(zp - zm)
     # (the dry side's surface is the cell's own, so only the bed rise changes)
     den = abs(zp - zc) if (above_m and not above_p and zp != zc) else bed_rise
@@ -144,7 +162,12 @@ def hydrostatic_weight(Vc, zc, c2c, sc, speed2, Vm, zm, c2m, sm, Vp, zp, c2p, sp
     froude = math.sqrt(speed2 / (g * c2c * Wc))
     slow = (FROUDE_FAST - froude) / (FROUDE_FAST - FROUDE_SLOW)
     moving = beta * min(1.0, max(0.0, slow))
-    beta = moving if (beta > 0.0 and speed2 != 0.0) else beta
+    # (motion against a wall or a deposit at rest is held up, not a moving margin: it
+    # keeps the weight of its surface's shape)
+    blocked_p = ua > 0.0 and (sp == CLOSED or (rest_p and not dry_p))
+    blocked_m = ua < 0.0 and (sm == CLOSED or (rest_m and not dry_m))
+    blocked = blocked_p or blocked_m
+    beta = moving if (beta > 0.0 and speed2 != 0.0 and not blocked) else beta
     level = Wc <= 0.0 or sc == OPEN or bed_rise <= 0.0
     return 1.0 if level else beta
 

@@ -142,15 +142,22 @@ def _prepare(
             uy = UY[j, i]
             speed2 = ux * ux + uy * uy
             zc, cc, sc = z[j, i], c2[j, i], st[j, i]
+            # (a neighbour at rest: no momentum in the source state, which no thread writes)
             bx = hydrostatic_weight(
-                v, zc, cc, sc, speed2,
-                V[j, i - one], z[j, i - one], c2[j, i - one], st[j, i - one],
-                V[j, i + one], z[j, i + one], c2[j, i + one], st[j, i + one], g,
+                v, zc, cc, sc, speed2, ux,
+                V[j, i - one], z[j, i - one], c2[j, i - one], cth[j, i - one], st[j, i - one],
+                PX[j, i - one] == 0.0 and PY[j, i - one] == 0.0,
+                V[j, i + one], z[j, i + one], c2[j, i + one], cth[j, i + one], st[j, i + one],
+                PX[j, i + one] == 0.0 and PY[j, i + one] == 0.0,
+                g, thr,
             )  # fmt: skip
             by = hydrostatic_weight(
-                v, zc, cc, sc, speed2,
-                V[j - 1, i], z[j - 1, i], c2[j - 1, i], st[j - 1, i],
-                V[j + 1, i], z[j + 1, i], c2[j + 1, i], st[j + 1, i], g,
+                v, zc, cc, sc, speed2, uy,
+                V[j - 1, i], z[j - 1, i], c2[j - 1, i], cth[j - 1, i], st[j - 1, i],
+                PX[j - 1, i] == 0.0 and PY[j - 1, i] == 0.0,
+                V[j + 1, i], z[j + 1, i], c2[j + 1, i], cth[j + 1, i], st[j + 1, i],
+                PX[j + 1, i] == 0.0 and PY[j + 1, i] == 0.0,
+                g, thr,
             )  # fmt: skip
             BX[j, i] = 1.0 if v <= 0.0 else bx
             BY[j, i] = 1.0 if v <= 0.0 else by

@@ -206,15 +206,17 @@ def test_retention_within_30_percent_of_the_geometric_storage(dam_run):
     angle (:func:`_surface_angle`): between the bed, the dam's face and a plane through
     the crest's upstream edge at that angle, up to where the plane meets the bed.
 
-    Measured 2026-12-25 (films no longer in the continuum's CFL rate), seeds 0–4: the
-    surface at 19.20°, 18.59°, 19.02°, 18.42°, 19.93° on the 28° bed; 165.1, 166.1,
-    171.7, 163.9, 167.1 m³ retained against 206.6, 194.2, 202.7, 190.9, 224.1 m³ of
-    storage (−20.1, −14.4, −15.3, −14.1, −25.5 %); 24–35 m³ past the dam, which spills
-    before it is full. The retained volume varies by 5 % between seeds, the fitted
-    angle by 1.5°, and the storage by about 10 % per degree. At the commit before
-    (films in the CFL rate) seeds 0–4 gave −0.3, −14.0, −19.5, +4.9, −21.4 %: seed 0
-    passed the issue's 15 % by luck of the draw. Asserted here: within 30 % (the band
-    every seed measured falls in); the 15 % target is the strict xfail below.
+    Measured 2026-12-25 (motion against a deposit at rest keeps its surface's
+    hydrostatic weight), seeds 0–4: the surface at 17.11°, 19.31°, 19.89°, 19.41°,
+    18.03° on the 28° bed; 167.0, 168.9, 175.3, 165.3, 171.4 m³ retained against
+    169.4, 209.2, 223.1, 211.5, 183.9 m³ of storage (−1.4, −19.2, −21.4, −21.8,
+    −6.8 %); 22–32 m³ past the dam, which spills before it is full. The retained volume
+    varies by 6 % between seeds, the fitted angle by 2.8°, and the storage by about
+    10 % per degree. At the commit before, seeds 0–4 gave −20.1, −14.4, −15.3, −14.1,
+    −25.5 % (165.1, 166.1, 171.7, 163.9, 167.1 m³), and before the films left the CFL
+    rate −0.3, −14.0, −19.5, +4.9, −21.4 %: whether one seed passes the issue's 15 %
+    is the luck of the draw. Asserted here: within 30 % (the band every seed measured
+    falls in); the 15 % target, for two seeds, is the strict xfail below.
 
     Before (a 15° bed, a 2 m dam, 0.8 m grains, 120 m³) the grains rested as a carpet
     one grain deep (112 m³ against 533 m³ at 14.5°, a plane nearly parallel to the bed),
@@ -229,16 +231,26 @@ def test_retention_within_30_percent_of_the_geometric_storage(dam_run):
     assert retained == pytest.approx(storage, rel=0.30), (fit, retained, storage)
 
 
+@pytest.fixture(scope="module")
+def dam_run_seed_1(tmp_path_factory):
+    """The same scene with the grains drawn from seed 1."""
+    held = {}
+    out = tmp_path_factory.mktemp("check_dam_1") / "coupled.nc"
+    runout.run(SCENE, out, overrides=["dem.seed=1"], callback=lambda m: held.update(model=m))
+    return held["model"]
+
+
 @pytest.mark.xfail(
     strict=True,
-    reason="seed 0: 165.1 m³ retained against 206.6 m³ of storage at 19.20° (−20.1 %); "
-    "seeds 0–4 span −14.1 … −25.5 % (the dam spills before it is full; see the test "
-    "above). Twice the surge (400 m³: 200 m³/s from 1 to 2 s, end 32 s) overshoots "
-    "instead: seed 0 retains 278.6 m³ against 181.3 m³ at 17.87° (+53.7 %), 113 m³ past "
+    reason="seed 0: 167.0 m³ retained against 169.4 m³ of storage at 17.11° (−1.4 %), but "
+    "seed 1: 168.9 against 209.2 m³ at 19.31° (−19.2 %); seeds 0–4 span −1.4 … −21.8 % "
+    "(the dam spills before it is full; see the test above). Twice the surge (400 m³: "
+    "200 m³/s from 1 to 2 s, end 32 s) overshoots instead (measured at the commit "
+    "before): seed 0 retains 278.6 m³ against 181.3 m³ at 17.87° (+53.7 %), 113 m³ past "
     "the dam, because a carpet of grains 0.8–0.9 m deep (1.5 grains) comes to rest on "
     "the 28° bed above the wedge (x = 41–49 m), over the storage plane",
 )
-def test_retention_within_15_percent_of_the_geometric_storage(dam_run):
-    model, _ = dam_run
-    retained, storage, fit = _retention(model)
-    assert retained == pytest.approx(storage, rel=0.15), (fit, retained, storage)
+def test_retention_within_15_percent_of_the_geometric_storage(dam_run, dam_run_seed_1):
+    for model in (dam_run[0], dam_run_seed_1):
+        retained, storage, fit = _retention(model)
+        assert retained == pytest.approx(storage, rel=0.15), (fit, retained, storage)
