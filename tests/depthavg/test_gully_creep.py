@@ -1,0 +1,61 @@
+"""A Coulomb deposit in a V-shaped gully must come to rest (today it creeps).
+
+The gully: 600 × 120 m, 5 m cells, flanks at 30°, its axis falling at 34° down to
+x = 300 m and level beyond, closed edges. Released: 12,548 m³ (Coulomb δ = 24.2°) filling
+the gully between x = 150 and 300 m up to a surface at 26° along the axis, 15 m above
+the axis at x = 300 m (14.1 m deep at most). The surface is steeper than δ, so the body
+slumps; a Coulomb material can then only come to rest, in a finite time, with its
+surface nowhere steeper than δ.
+
+This is the real-terrain creep (avaWog's Coulomb body moving at 0.6–1 m/s for hundreds
+of seconds, README "Speed spikes") in a scene that runs in a second.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from landlab import RasterModelGrid
+
+from runout.depthavg import DepthAveragedFlow
+from runout.rheology import Coulomb
+
+DX, DELTA = 5.0, 24.2
+
+
+def _gully():
+    grid = RasterModelGrid((int(120 / DX), int(600 / DX)), xy_spacing=DX)
+    x, y = grid.x_of_node, grid.y_of_node - 60.0
+    z = np.where(x < 300.0, (300.0 - x) * math.tan(math.radians(34.0)), 0.0)
+    z = z + np.abs(y) * math.tan(math.radians(30.0))
+    grid.add_field("topographic__elevation", z, at="node")
+    surface = (300.0 - x) * math.tan(math.radians(26.0)) + 15.0
+    core = grid.status_at_node == grid.BC_NODE_IS_CORE
+    h = np.clip(surface - z, 0.0, None) * (core & (x > 150.0) & (x < 300.0))
+    grid.add_field("flow__thickness", h, at="node")
+    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+    return grid
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="it creeps (first order, measured): the cells thicker than 0.5 m move at "
+    "0.08 m/s (volume-weighted) from 15 s to 300 s and the front (0.1 m) advances from "
+    "345 to 395 m; 0.10-0.15 m/s before motion against a deposit at rest kept its "
+    "surface's weight (a3ce62d). Second order: 0.043 m/s to 300 s; 2.5 m cells: "
+    "0.03-0.04 m/s, the front 347 -> 372 m from 45 to 270 s. At 300 s no mass crosses a "
+    "face between two held cells (the held-face lock works); the moving thick cells lie "
+    "on the flanks and in the axis above the break, their surface along the velocity at "
+    "17-23 deg (flatter than delta), the whole surface gradient at up to 27-29 deg",
+)
+def test_coulomb_deposit_in_a_gully_comes_to_rest():
+    grid = _gully()
+    flow = DepthAveragedFlow(grid, Coulomb(friction_angle=DELTA))
+    volume = flow.total_volume()
+    assert volume == pytest.approx(12548.45, rel=1e-5)
+    flow.run_until(120.0)
+    assert abs(flow.total_volume() - volume) <= 1e-12 * volume
+    assert flow.time < 120.0
