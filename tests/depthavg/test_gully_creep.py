@@ -49,7 +49,13 @@ def _gully():
     "0.03-0.04 m/s, the front 347 -> 372 m from 45 to 270 s. At 300 s no mass crosses a "
     "face between two held cells (the held-face lock works); the moving thick cells lie "
     "on the flanks and in the axis above the break, their surface along the velocity at "
-    "17-23 deg (flatter than delta), the whole surface gradient at up to 27-29 deg",
+    "17-23 deg by central differences of the surface. Their momentum budget over one "
+    "0.01 s step at 300 s (the same state stepped frictionless, against the static "
+    "friction mu g V cos(theta) / L): the explicit drive equals the static friction to "
+    "0.1-0.6 % in every moving cell (axis 3.013 against 3.030, flanks 2.754 against "
+    "2.756, the thin front 3.306 against 3.308 m/s2): the body sits at the yield limit "
+    "and slides with no net force; what keeps re-steepening it is not measured (the "
+    "depth diffusion of the moving cells' HLL fluxes is the candidate)",
 )
 def test_coulomb_deposit_in_a_gully_comes_to_rest():
     grid = _gully()
