@@ -54,8 +54,12 @@ def _gully():
     "friction mu g V cos(theta) / L): the explicit drive equals the static friction to "
     "0.1-0.6 % in every moving cell (axis 3.013 against 3.030, flanks 2.754 against "
     "2.756, the thin front 3.306 against 3.308 m/s2): the body sits at the yield limit "
-    "and slides with no net force; what keeps re-steepening it is not measured (the "
-    "depth diffusion of the moving cells' HLL fluxes is the candidate)",
+    "and slides with no net force. The depth diffusion of the HLL mass flux drives it: "
+    "with that term halved (a diagnostic, not kept) the creep halves (0.08 -> "
+    "0.04 m/s at 60-300 s, the front 390 -> 370 m); at a tenth the run blows up at "
+    "0.33 s; keeping only the part of the surface step the friction cannot hold (also "
+    "tried) slows the body to 0.01-0.02 m/s but lets a sheet run to the end of the "
+    "gully (590 m)",
 )
 def test_coulomb_deposit_in_a_gully_comes_to_rest():
     grid = _gully()
