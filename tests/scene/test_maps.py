@@ -97,16 +97,24 @@ def test_hillshade_light_comes_from_the_north_west(tmp_path, facing, brighter):
 
 
 def test_snapshot_time_outside_the_run_is_an_error(bowl_run):
-    """A time within the snapshots takes the nearest; one outside them is refused."""
+    """A time within the snapshots takes the nearest; one outside them is refused.
+
+    The run ends at its end time (30 s) or, if its material comes to rest first, earlier:
+    the snapshot times are read from the file, so that this tests the maps, not when
+    the bowl's Coulomb deposit stops (its last cells move near the rest speed, and a
+    small change of the scheme has made it stop at 13.8 s).
+    """
     prepared, _ = bowl_run
     with xr.open_dataset(prepared.output) as ds:
-        last = float(ds["time"][-1])
-        assert last == pytest.approx(30.0)
-        fig = plot_map(ds, "flow__thickness", time=last - 1.0)  # nearest: the last
+        times = ds["time"].values
+        last, before = float(times[-1]), float(times[-2])
+        assert times[0] == 0.0 and last <= 30.0 + 1e-9 and times.size >= 3
+        near_last = last - 0.25 * (last - before)  # nearest: the last
+        fig = plot_map(ds, "flow__thickness", time=near_last)
         assert f"t = {last:.1f} s" in fig.axes[0].get_title()
         expected = (
             r"time {t:g} s is outside the snapshots of flow__thickness, which run from "
-            r"t = 0 s to t = 30 s \(11 snapshots\)"
+            rf"t = 0 s to t = {last:g} s \({times.size} snapshots\)"
         )
         for t in (last + 5.0, 1e4, -1.0):
             with pytest.raises(ValueError, match=expected.format(t=t)):
