@@ -242,6 +242,7 @@ def dam_run_seed_1(tmp_path_factory):
 
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason="seed 0: 167.0 m³ retained against 169.4 m³ of storage at 17.11° (−1.4 %), but "
     "seed 1: 168.9 against 209.2 m³ at 19.31° (−19.2 %); seeds 0–4 span −1.4 … −21.8 % "
     "(the dam spills before it is full; see the test above). Twice the surge (400 m³: "

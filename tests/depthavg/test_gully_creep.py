@@ -39,6 +39,24 @@ def _gully():
     return grid
 
 
+END = 120.0
+
+
+@pytest.fixture(scope="module")
+def gully_run():
+    """The gully run to rest or to :data:`END`, with its released volume."""
+    flow = DepthAveragedFlow(_gully(), Coulomb(friction_angle=DELTA))
+    volume = flow.total_volume()
+    flow.run_until(END)
+    return flow, volume
+
+
+def test_gully_release_and_its_ledger(gully_run):
+    flow, volume = gully_run
+    assert volume == pytest.approx(12548.45, rel=1e-5)
+    assert abs(flow.total_volume() - volume) <= 1e-12 * volume
+
+
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
@@ -61,11 +79,6 @@ def _gully():
     "tried) slows the body to 0.01-0.02 m/s but lets a sheet run to the end of the "
     "gully (590 m)",
 )
-def test_coulomb_deposit_in_a_gully_comes_to_rest():
-    grid = _gully()
-    flow = DepthAveragedFlow(grid, Coulomb(friction_angle=DELTA))
-    volume = flow.total_volume()
-    assert volume == pytest.approx(12548.45, rel=1e-5)
-    flow.run_until(120.0)
-    assert abs(flow.total_volume() - volume) <= 1e-12 * volume
-    assert flow.time < 120.0
+def test_coulomb_deposit_in_a_gully_comes_to_rest(gully_run):
+    flow, _ = gully_run
+    assert flow.time < END
